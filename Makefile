@@ -1,0 +1,48 @@
+# reward-curriculum: every target installs what it needs into .venv first.
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+PIP := $(PY) -m pip
+# The CPU build of torch. On machines whose default index serves CUDA wheels, add
+#   TORCH_INDEX=--index-url=https://download.pytorch.org/whl/cpu
+TORCH ?= torch==2.13.0
+TORCH_INDEX ?=
+export MUJOCO_GL ?= egl
+export PYOPENGL_PLATFORM ?= egl
+
+.PHONY: venv demo test test-slow bench lint format clean
+
+venv: $(VENV)/.installed
+
+$(VENV)/.installed: pyproject.toml Makefile
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PIP) install -q --upgrade pip
+	$(PIP) install -q $(TORCH_INDEX) "$(TORCH)"
+	$(PIP) install -q -e ".[agents,dev]"
+	$(PY) -c "import torch, sys; sys.exit('CUDA torch build installed' if torch.version.cuda else 0)"
+	touch $@
+
+demo: venv
+	$(PY) -m rc_agents.demo
+
+# pytest exits 5 when it collects nothing: an empty selection must not pass.
+test: venv
+	$(PY) -m pytest -q -m "not slow and not benchmark" --benchmark-disable; \
+	  rc=$$?; if [ $$rc -eq 5 ]; then echo "no tests collected" >&2; exit 1; fi; exit $$rc
+
+test-slow: venv
+	$(PY) -m pytest -q -m slow --benchmark-disable
+
+bench: venv
+	$(PY) -m pytest -q -m benchmark tests/benchmarks --benchmark-columns=mean,stddev,ops,rounds
+
+lint: venv
+	$(VENV)/bin/ruff format --check .
+	$(VENV)/bin/ruff check .
+
+format: venv
+	$(VENV)/bin/ruff format .
+	$(VENV)/bin/ruff check --fix .
+
+clean:
+	rm -rf $(VENV) .pytest_cache .ruff_cache .benchmarks *.egg-info

@@ -1,0 +1,34 @@
+"""rc_envs: Gymnasium environments whose reward is a weighted sum of named terms.
+
+``import rc_envs`` registers every environment ID (registering twice is a no-op)::
+
+    import gymnasium as gym, rc_envs
+    env = gym.make("rc_envs/finger-spin-v0", w_c=0.5)
+    env.unwrapped.reward_spec   # RewardSpec(terms=("task", "action"), ...)
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+
+from rc_envs.spec import RewardSpec
+from rc_envs.wrappers import ActionPenalty, DecomposedReward
+
+__all__ = ["ActionPenalty", "DecomposedReward", "RewardSpec", "reward_spec_of"]
+__version__ = "0.1.0"
+
+
+def reward_spec_of(env: gym.Env) -> RewardSpec:
+    """The RewardSpec of ``env``, found on it, any wrapper around it, or its unwrapped env.
+
+    Raises ``TypeError`` naming the env when it carries none.
+    """
+    try:
+        spec = env.get_wrapper_attr("reward_spec")
+    except AttributeError:
+        spec = None
+    if not isinstance(spec, RewardSpec):
+        raise TypeError(
+            f"{env} has no RewardSpec: use an rc_envs ID or wrap it in rc_envs.DecomposedReward"
+        )
+    return spec

@@ -1,0 +1,100 @@
+"""Give any Gymnasium environment named reward terms and a RewardSpec.
+
+>>> import gymnasium as gym
+>>> from rc_envs.wrappers import ActionPenalty
+>>> env = ActionPenalty(gym.make("Pendulum-v1"), w_c=0.5)
+>>> obs, info = env.reset(seed=0)
+>>> obs, r, terminated, truncated, info = env.step(env.action_space.sample())
+>>> sorted(info["reward_terms"])
+['action', 'task']
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from rc_envs.actions import clip_action
+from rc_envs.spec import RewardSpec, check_weight
+from rc_envs.terms import action_l1_penalty
+
+# terms_fn(obs, action, reward, next_obs, info) -> {term name: unweighted value}
+TermsFn = Callable[[Any, np.ndarray, float, Any, dict], Mapping[str, float]]
+
+
+class DecomposedReward(gym.Wrapper):
+    """Replace an environment's reward by a weighted sum of named terms.
+
+    ``terms_fn(obs, action, reward, next_obs, info)`` returns the unweighted terms of one transition;
+    it sees the wrapped env's own reward, so that reward can be one of the terms. The wrapper returns
+    ``r = terms @ spec.weights()`` and puts the terms, as Python floats, in ``info["reward_terms"]``.
+    Box actions are checked (NaN/inf or a wrong shape raise ``ValueError``) and clipped to the Box
+    before the wrapped env sees them; the terms see the clipped action.
+
+    The spec is ``env.get_wrapper_attr("reward_spec")`` (``env.unwrapped`` is the wrapped env).
+    """
+
+    def __init__(self, env: gym.Env, terms_fn: TermsFn, spec: RewardSpec):
+        super().__init__(env)
+        if not isinstance(spec, RewardSpec):
+            raise TypeError(f"spec must be a RewardSpec, got {type(spec).__name__}")
+        self.reward_spec = spec
+        self._terms_fn = terms_fn
+        self._weights = spec.weights()
+        self._box = env.action_space if isinstance(env.action_space, gym.spaces.Box) else None
+        if self._box is not None:
+            self._low = self._box.low.astype(np.float64)
+            self._high = self._box.high.astype(np.float64)
+        self._last_obs: Any = None
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        obs, info = self.env.reset(seed=seed, options=options)
+        self._last_obs = obs
+        return obs, info
+
+    def step(self, action):
+        if self._box is not None:
+            action = clip_action(action, self._low, self._high).astype(self._box.dtype)
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        terms = self._terms_fn(self._last_obs, action, float(reward), obs, info)
+        missing = set(self.reward_spec.terms) - set(terms)
+        if missing:
+            raise KeyError(f"terms_fn returned no value for {sorted(missing)}")
+        terms = {name: float(terms[name]) for name in self.reward_spec.terms}
+        info = {**info, "reward_terms": terms}
+        self._last_obs = obs
+        return obs, self._reward(terms), terminated, truncated, info
+
+    def _reward(self, terms: Mapping[str, float]) -> float:
+        return float(self.reward_spec.term_vector(terms) @ self._weights)
+
+
+class ActionPenalty(DecomposedReward):
+    """Any Box-action env with the paper's action penalty: base = its own reward, constraint = -||a||_1/d.
+
+    The action is first scaled by ``max(|low|, |high|)`` per dimension, so the ``action`` term lies
+    in ``[-1, 0]`` for any finite Box (for ``[-1, 1]`` actions it is exactly ``-||a||_1 / d``).
+    Spec: terms ``("task", "action")``, base ``{task: 1}``, constraint ``{action: 1}``.
+    """
+
+    def __init__(self, env: gym.Env, w_c: float = 1.0, report_w_c: float = 1.0):
+        space = env.action_space
+        if not isinstance(space, gym.spaces.Box) or not space.is_bounded():
+            raise ValueError(f"ActionPenalty needs a bounded Box action space, got {space}")
+        scale = np.maximum(np.abs(space.low), np.abs(space.high)).astype(np.float64)
+        scale[scale == 0.0] = 1.0
+
+        def terms_fn(obs, action, reward, next_obs, info):
+            return {"task": reward, "action": action_l1_penalty(action / scale)}
+
+        spec = RewardSpec(
+            terms=("task", "action"),
+            base={"task": 1.0},
+            constraint={"action": 1.0},
+            w_c=check_weight("w_c", w_c),
+            report_w_c=report_w_c,
+        )
+        super().__init__(env, terms_fn, spec)
