@@ -11,10 +11,11 @@ from __future__ import annotations
 
 import gymnasium as gym
 
+from rc_envs.dmc import DMC_IDS, register_dmc_envs
 from rc_envs.spec import RewardSpec
 from rc_envs.wrappers import ActionPenalty, DecomposedReward
 
-__all__ = ["ActionPenalty", "DecomposedReward", "RewardSpec", "reward_spec_of"]
+__all__ = ["DMC_IDS", "ActionPenalty", "DecomposedReward", "RewardSpec", "reward_spec_of"]
 __version__ = "0.1.0"
 
 
@@ -32,3 +33,6 @@ def reward_spec_of(env: gym.Env) -> RewardSpec:
             f"{env} has no RewardSpec: use an rc_envs ID or wrap it in rc_envs.DecomposedReward"
         )
     return spec
+
+
+register_dmc_envs()

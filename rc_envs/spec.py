@@ -125,5 +125,7 @@ class RewardSpec:
         missing = [name for name in self.terms if name not in reward_terms]
         if missing:
             raise KeyError(f"reward_terms lacks {missing}; has {sorted(reward_terms)}")
-        columns = [np.asarray(reward_terms[name], dtype=np.float64).reshape(-1) for name in self.terms]
+        columns = [
+            np.asarray(reward_terms[name], dtype=np.float64).reshape(-1) for name in self.terms
+        ]
         return np.stack(columns, axis=1)
