@@ -28,7 +28,7 @@ def random_rollout_returns(env_id: str, episodes: int, w_c: float, seed: int) ->
             done = terminated or truncated
     env.close()
     mean = totals / episodes
-    table = dict(zip(spec.terms, mean.tolist()))
+    table = dict(zip(spec.terms, mean.tolist(), strict=True))
     table["r_b"] = float(mean @ spec.base_weights())
     table[f"r (w_c={spec.w_c:g})"] = float(mean @ spec.weights())
     table[f"r (report w_c={spec.report_w_c:g})"] = float(mean @ spec.weights(spec.report_w_c))

@@ -32,7 +32,7 @@ __all__ = ["DMC_IDS", "DMC_TASKS", "DMControlEnv", "dmc_reward_spec", "register_
 
 def register_dmc_envs() -> None:
     """Register every ID in ``DMC_IDS``; IDs already registered are left as they are."""
-    for env_id, (domain, task) in zip(DMC_IDS, DMC_TASKS):
+    for env_id, (domain, task) in zip(DMC_IDS, DMC_TASKS, strict=True):
         if env_id not in gym.registry:
             gym.register(
                 id=env_id,
