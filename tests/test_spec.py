@@ -1,0 +1,96 @@
+"""RewardSpec: grouping rules, weight vectors, and term dict -> vector/matrix conversion."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from rc_envs.spec import RewardSpec
+
+
+def robot_like_spec(w_c: float = 0.1) -> RewardSpec:
+    return RewardSpec(
+        terms=("goal", "progress", "velocity", "action", "path"),
+        base={"goal": 1.0, "progress": 0.25},
+        constraint={"velocity": 1.0, "action": 1.0, "path": 1.0},
+        w_c=w_c,
+        report_w_c=0.1,
+    )
+
+
+def test_weight_vectors_follow_term_order():
+    spec = robot_like_spec(w_c=0.5)
+    np.testing.assert_array_equal(spec.base_weights(), [1.0, 0.25, 0.0, 0.0, 0.0])
+    np.testing.assert_array_equal(spec.constraint_weights(), [0.0, 0.0, 1.0, 1.0, 1.0])
+    np.testing.assert_array_equal(spec.weights(), [1.0, 0.25, 0.5, 0.5, 0.5])
+    np.testing.assert_array_equal(spec.weights(0.0), spec.base_weights())
+    np.testing.assert_array_equal(spec.weights(spec.report_w_c), [1.0, 0.25, 0.1, 0.1, 0.1])
+
+
+def test_repr_names_every_field():
+    spec = RewardSpec(("task", "action"), {"task": 1}, {"action": 1}, w_c=0.5, report_w_c=1.0)
+    assert repr(spec) == (
+        "RewardSpec(terms=('task', 'action'), base={'task': 1.0}, constraint={'action': 1.0}, "
+        "w_c=0.5, report_w_c=1.0)"
+    )
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"terms": ("a", "a"), "base": {"a": 1}, "constraint": {}}, "unique"),
+        ({"terms": (), "base": {}, "constraint": {}}, "non-empty"),
+        ({"terms": ("a", "b"), "base": {"a": 1, "b": 1}, "constraint": {"b": 1}}, "both"),
+        ({"terms": ("a", "b"), "base": {"a": 1}, "constraint": {}}, "ungrouped \\['b'\\]"),
+        ({"terms": ("a",), "base": {"a": 1}, "constraint": {"z": 1}}, "unknown \\['z'\\]"),
+        ({"terms": ("a",), "base": {"a": math.nan}, "constraint": {}}, "finite"),
+        ({"terms": ("a",), "base": {"a": 1}, "constraint": {}, "w_c": -0.1}, "-0.1"),
+        ({"terms": ("a",), "base": {"a": 1}, "constraint": {}, "w_c": math.inf}, "inf"),
+        ({"terms": ("a",), "base": {"a": 1}, "constraint": {}, "report_w_c": math.nan}, "nan"),
+    ],
+)
+def test_invalid_specs_raise_naming_the_problem(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        RewardSpec(**kwargs)
+
+
+def test_weights_rejects_negative_w_c():
+    with pytest.raises(ValueError, match="-1"):
+        robot_like_spec().weights(-1.0)
+
+
+def test_with_base_terms_keeps_full_reward_and_grows_base():
+    spec = robot_like_spec(w_c=1.0)
+    moved = spec.with_base_terms(["velocity"])
+    assert moved.base == {"goal": 1.0, "progress": 0.25, "velocity": 1.0}
+    assert "velocity" not in moved.constraint
+    np.testing.assert_array_equal(moved.weights(1.0), spec.weights(1.0))
+    with pytest.raises(ValueError, match="speed"):
+        spec.with_base_terms(["speed"])
+
+
+def test_term_matrix_accepts_step_and_vector_env_infos():
+    spec = robot_like_spec()
+    step = {"goal": 0.0, "progress": 0.5, "velocity": -1.0, "action": 1.0, "path": 0.25}
+    np.testing.assert_array_equal(spec.term_matrix(step), [[0.0, 0.5, -1.0, 1.0, 0.25]])
+    np.testing.assert_array_equal(spec.term_vector(step), [0.0, 0.5, -1.0, 1.0, 0.25])
+    vec = {name: np.array([value, 2 * value]) for name, value in step.items()}
+    matrix = spec.term_matrix(vec)
+    assert matrix.shape == (2, 5)
+    np.testing.assert_array_equal(matrix[1], 2 * matrix[0])
+    with pytest.raises(KeyError, match="path"):
+        spec.term_matrix({k: v for k, v in step.items() if k != "path"})
+
+
+finite = st.floats(-1e3, 1e3, allow_nan=False)
+
+
+@given(terms=st.lists(finite, min_size=5, max_size=5), w_c=st.floats(0, 10))
+def test_full_reward_is_base_plus_weighted_constraint(terms, w_c):
+    spec = robot_like_spec(w_c)
+    x = np.array(terms)
+    r_b = x @ spec.base_weights()
+    r_c = x @ spec.constraint_weights()
+    assert x @ spec.weights() == pytest.approx(r_b + w_c * r_c, rel=1e-12, abs=1e-9)
