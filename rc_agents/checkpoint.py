@@ -1,0 +1,47 @@
+"""Atomic checkpoints and RNG state capture for exact resumption."""
+
+from __future__ import annotations
+
+import os
+import random
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+
+def save_atomic(obj: dict[str, Any], path: Path) -> None:
+    """``torch.save`` to a temporary file in the same directory, fsync, then rename over ``path``.
+
+    A crash mid-write leaves the previous checkpoint intact (``os.replace`` is atomic on POSIX).
+    """
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "wb") as f:
+        torch.save(obj, f)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def load(path: Path) -> dict[str, Any]:
+    """Load a checkpoint with ``weights_only=True``: tensors and plain Python containers only."""
+    return torch.load(Path(path), weights_only=True, map_location="cpu")
+
+
+def rng_state(rng: np.random.Generator) -> dict[str, Any]:
+    """States of the run's numpy generator, python's ``random`` and torch's CPU generator."""
+    return {
+        "numpy": rng.bit_generator.state,
+        "python": random.getstate(),
+        "torch": torch.get_rng_state(),
+    }
+
+
+def set_rng_state(rng: np.random.Generator, state: dict[str, Any]) -> None:
+    """Restore what ``rng_state`` captured."""
+    rng.bit_generator.state = state["numpy"]
+    version, internal, gauss = state["python"]
+    random.setstate((version, tuple(internal), gauss))
+    torch.set_rng_state(state["torch"])

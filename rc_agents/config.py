@@ -1,0 +1,168 @@
+"""Flags shared by RC-TD3 and RC-SAC, their validation and the per-family defaults.
+
+Defaults are the paper's (Freitag et al., Sec. V-C): 2x256 ReLU networks, lr 3e-4, Polyak step 0.005
+(tau_targ = 0.995), batch 128, buffer 1e6, replay ratio 1 with iterations of 1000 env steps, m = 20.
+Values that differ per env family are ``None`` here and resolved by the agent from
+``env.unwrapped.metadata["reward_family"]`` when the user gives no flag; the resolved values are
+what ``config.json`` records.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, Literal
+
+
+@dataclass
+class TrainArgs:
+    """Flags of every agent (see the algorithm's ``Args`` for the rest)."""
+
+    env_id: str = "rc_envs/cartpole-swingup-v0"
+    """Gymnasium ID of an env that carries a RewardSpec (any rc_envs ID)."""
+    w_c: float | None = None
+    """constraint weight passed to the env as ``w_c`` (default: the env's own)."""
+    seed: int = 1
+    """seed of numpy, torch, python and the env episodes; same seed on CPU -> same metrics."""
+    total_timesteps: int = 1_000_000
+    """environment steps T of the run."""
+    steps_per_iter: int = 1000
+    """env steps per iteration; each iteration then runs as many gradient steps (replay ratio 1)."""
+    learning_starts: int = 10_000
+    """random-action warm-up: uniform random actions and no gradient steps before this env step."""
+    buffer_size: int = 1_000_000
+    """replay buffer capacity in rows (one per transition, plus one per episode end)."""
+    batch_size: int = 128
+    """minibatch size of every gradient step."""
+    learning_rate: float = 3e-4
+    """Adam learning rate of the actor, the critics (and alpha for SAC)."""
+    tau: float = 0.005
+    """Polyak step of the target networks (the paper's tau_targ = 0.995 is 1 - tau)."""
+    gamma: float | None = None
+    """discount factor (default per family: see the algorithm's docstring)."""
+    curriculum: Literal["auto", "static", "off"] = "auto"
+    """reward curriculum: auto switch, static switch at --switch-step, or off (full reward)."""
+    switch_threshold: float | None = None
+    """Gamma_CR of the auto switch: the fit loss must stay below it (default per family)."""
+    switch_patience: int = 20
+    """m: consecutive iterations with fit loss below the threshold before the auto switch."""
+    switch_step: int | None = None
+    """env step of the static switch (required with --curriculum static; the paper: T/8, T/3, T/2)."""
+    reset_on_switch: Literal["none", "weights", "buffer"] = "none"
+    """ablation: on the switch re-initialise all networks and optimizers, or empty the buffer."""
+    eval_every: int = 100
+    """deterministic evaluation every this many iterations (0: never)."""
+    eval_episodes: int = 5
+    """episodes per deterministic evaluation."""
+    checkpoint_every: int = 50
+    """write checkpoint.pt every this many iterations (always at the end; 0: only at the end)."""
+    summary_window: int = 50_000
+    """summary.json averages episodes that ended within this many final training steps."""
+    run_name: str | None = None
+    """run directory name under --runs-dir (default: <env>__<algo>__<seed>__<unix time>)."""
+    runs_dir: str = "runs"
+    """parent directory of run directories."""
+    resume: str | None = None
+    """continue the run in this directory exactly from its checkpoint.pt (no other flags)."""
+    progress: bool = True
+    """show a progress bar (steps/s, phase, latest episode return)."""
+    torch_threads: int = 1
+    """torch intra-op threads (0: torch's default). One is fastest for 2x256 nets at batch 128 on
+    small CPUs and avoids thread oversubscription next to the simulator."""
+
+
+class ConfigError(ValueError):
+    """A flag value the agents cannot run with; raised before any work."""
+
+
+def check_common(args: TrainArgs) -> None:
+    """Raise ``ConfigError`` naming the flag for any invalid value of the shared flags."""
+    positive = {
+        "total_timesteps": args.total_timesteps,
+        "steps_per_iter": args.steps_per_iter,
+        "batch_size": args.batch_size,
+        "switch_patience": args.switch_patience,
+        "eval_episodes": args.eval_episodes,
+        "summary_window": args.summary_window,
+    }
+    non_negative = {
+        "learning_starts": args.learning_starts,
+        "eval_every": args.eval_every,
+        "checkpoint_every": args.checkpoint_every,
+        "torch_threads": args.torch_threads,
+    }
+    for name, value in {**positive, **non_negative}.items():
+        if not isinstance(value, int) or isinstance(value, bool):
+            raise ConfigError(f"--{flag(name)} must be an integer, got {value!r}")
+        if value < (1 if name in positive else 0):
+            bound = "positive" if name in positive else "non-negative"
+            raise ConfigError(f"--{flag(name)} must be {bound}, got {value}")
+    if not isinstance(args.buffer_size, int) or args.buffer_size < 2:
+        raise ConfigError(f"--buffer-size must be an integer >= 2, got {args.buffer_size!r}")
+    if not (math.isfinite(args.learning_rate) and args.learning_rate > 0):
+        raise ConfigError(f"--learning-rate must be positive, got {args.learning_rate}")
+    if not (0 < args.tau <= 1):
+        raise ConfigError(f"--tau must be in (0, 1], got {args.tau}")
+    if args.gamma is not None and not (0 <= args.gamma < 1):
+        raise ConfigError(f"--gamma must be in [0, 1), got {args.gamma}")
+    if args.w_c is not None and not (math.isfinite(args.w_c) and args.w_c >= 0):
+        raise ConfigError(f"--w-c must be a non-negative finite number, got {args.w_c}")
+    if args.curriculum == "static":
+        if args.switch_step is None:
+            raise ConfigError("--curriculum static needs --switch-step (e.g. T/8, T/3 or T/2)")
+        if args.switch_step < 0:
+            raise ConfigError(f"--switch-step must be non-negative, got {args.switch_step}")
+    elif args.switch_step is not None:
+        raise ConfigError(
+            f"--switch-step is used only with --curriculum static, not {args.curriculum}"
+        )
+    if args.switch_threshold is not None and not math.isfinite(args.switch_threshold):
+        raise ConfigError(f"--switch-threshold must be finite, got {args.switch_threshold}")
+    if args.curriculum == "off" and args.reset_on_switch != "none":
+        raise ConfigError("--reset-on-switch needs a curriculum that switches (auto or static)")
+
+
+def flag(name: str) -> str:
+    """The CLI spelling of a field name."""
+    return name.replace("_", "-")
+
+
+def changed_fields(args: TrainArgs) -> list[str]:
+    """Fields whose value differs from the dataclass default (to reject flags next to --resume)."""
+    out = []
+    for f in dataclasses.fields(args):
+        default = f.default if f.default is not dataclasses.MISSING else None
+        if getattr(args, f.name) != default:
+            out.append(f.name)
+    return out
+
+
+def resolve(args: TrainArgs, family: str | None, defaults: dict[str, dict]) -> TrainArgs:
+    """``args`` with every ``None`` field that has a default for ``family`` filled in.
+
+    ``defaults`` maps a field name to ``{family: value}``; the key ``None`` is the value for envs
+    of no known family. A field still ``None`` after this has no default for the family.
+    """
+    updates = {}
+    for name, per_family in defaults.items():
+        if getattr(args, name) is None:
+            value = per_family.get(family, per_family.get(None))
+            if value is not None:
+                updates[name] = value
+    return dataclasses.replace(args, **updates)
+
+
+def cli(main: Callable[[Any], Any], args_type: type) -> None:
+    """Parse ``args_type`` with tyro and run ``main``; flag and env errors exit with a clear message."""
+    import tyro
+
+    from rc_agents.envs import EnvError
+
+    args = tyro.cli(args_type)
+    try:
+        main(args)
+    except (ConfigError, EnvError) as e:
+        sys.exit(f"error: {e}")

@@ -1,0 +1,94 @@
+"""Network pieces shared by RC-TD3 and RC-SAC: the twin critic as one batched network, Polyak updates."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import torch
+from torch import nn
+
+
+class EnsembleMLP(nn.Module):
+    """``n`` independent ReLU MLPs evaluated as one batched network.
+
+    Layer ``l`` of member ``k`` is ``h @ weight[l][k] + bias[l][k]``; all members run in one
+    ``baddbmm`` per layer instead of ``n`` separate ``addmm`` calls (TD3/SAC's twin critics cost about
+    the op count of one). Each member is initialised exactly like a stack of ``nn.Linear`` layers, and
+    ``forward`` equals evaluating the members one by one (``tests/agents/test_nets.py``).
+    """
+
+    def __init__(self, n: int, in_dim: int, hidden: Sequence[int] = (256, 256), out_dim: int = 1):
+        super().__init__()
+        dims = [in_dim, *hidden, out_dim]
+        self.n = n
+        self.weights = nn.ParameterList(
+            nn.Parameter(torch.empty(n, d_in, d_out)) for d_in, d_out in zip(dims[:-1], dims[1:])
+        )
+        self.biases = nn.ParameterList(nn.Parameter(torch.empty(n, 1, d)) for d in dims[1:])
+        self.reset_parameters()
+
+    def reset_parameters(self) -> None:
+        """Initialise like ``nn.Linear``: U(-1/sqrt(fan_in), 1/sqrt(fan_in)) for weights and biases."""
+        with torch.no_grad():
+            for w, b in zip(self.weights, self.biases):
+                for k in range(self.n):
+                    # nn.Linear keeps its weight as (out, in); init that view so the draws match it.
+                    nn.init.kaiming_uniform_(w[k].T, a=math.sqrt(5))
+                    bound = 1.0 / math.sqrt(w.shape[1])
+                    nn.init.uniform_(b[k], -bound, bound)
+
+    def forward(self, x: torch.Tensor, detach: bool = False) -> torch.Tensor:
+        """Outputs of every member, shape ``(n, batch, out_dim)``, for an input ``x`` of shape
+        ``(batch, in_dim)`` shared by all members.
+
+        ``detach=True`` evaluates with the parameters detached: gradients reach ``x`` only, which is
+        what an actor loss needs (the critic's weight gradients would be discarded anyway).
+        """
+        last = len(self.weights) - 1
+        h = x.expand(self.n, *x.shape)
+        for i, (w, b) in enumerate(zip(self.weights, self.biases)):
+            if detach:
+                w, b = w.detach(), b.detach()
+            h = torch.baddbmm(b, h, w)
+            if i < last:
+                h = h.relu()
+        return h
+
+    def member(self, x: torch.Tensor, k: int, detach: bool = False) -> torch.Tensor:
+        """Output of member ``k`` alone, shape ``(batch, out_dim)`` (TD3's actor loss needs Q1 only)."""
+        last = len(self.weights) - 1
+        h = x
+        for i, (w, b) in enumerate(zip(self.weights, self.biases)):
+            wk, bk = w[k], b[k]
+            if detach:
+                wk, bk = wk.detach(), bk.detach()
+            h = torch.addmm(bk, h, wk)
+            if i < last:
+                h = h.relu()
+        return h
+
+
+def mlp(in_dim: int, out_dim: int, hidden: Sequence[int] = (256, 256)) -> nn.Sequential:
+    """A ReLU MLP of ``nn.Linear`` layers (the paper's 2x256)."""
+    dims = [in_dim, *hidden]
+    layers: list[nn.Module] = []
+    for d_in, d_out in zip(dims[:-1], dims[1:]):
+        layers += [nn.Linear(d_in, d_out), nn.ReLU()]
+    layers.append(nn.Linear(dims[-1], out_dim))
+    return nn.Sequential(*layers)
+
+
+def polyak(target: list[torch.Tensor], source: list[torch.Tensor], tau: float) -> None:
+    """``target <- (1 - tau) target + tau source`` for all tensors in one foreach op."""
+    with torch.no_grad():
+        torch._foreach_lerp_(target, source, tau)
+
+
+def adam(params, lr: float) -> torch.optim.Adam:
+    """Adam with the fused kernel where this torch build offers it, else the foreach one."""
+    params = list(params)
+    try:
+        return torch.optim.Adam(params, lr=lr, fused=True)
+    except (RuntimeError, TypeError):
+        return torch.optim.Adam(params, lr=lr, foreach=True)

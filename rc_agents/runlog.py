@@ -1,0 +1,94 @@
+"""Run directory logging: ``metrics.jsonl``, TensorBoard events and the end-of-run ``summary.json``."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+# Keys whose values depend on wall-clock time; everything else in metrics.jsonl is deterministic.
+WALL_CLOCK_KEYS = ("sps", "time")
+
+
+def _clean(value: Any) -> Any:
+    """JSON-safe scalars: NaN/inf become None (strict JSON has no NaN)."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+class RunLogger:
+    """Append-only ``metrics.jsonl`` (one JSON object per line, with ``kind`` and ``step``) plus
+    TensorBoard scalars under ``<kind>/<key>``.
+
+    ``offset`` truncates ``metrics.jsonl`` to that many bytes first and purges TensorBoard events
+    after ``purge_step``: a resumed run drops what was logged after its checkpoint.
+    """
+
+    def __init__(self, run_dir: Path, offset: int | None = None, purge_step: int | None = None):
+        self.run_dir = Path(run_dir)
+        self.path = self.run_dir / "metrics.jsonl"
+        if offset is not None and self.path.exists():
+            with open(self.path, "r+b") as f:
+                f.truncate(offset)
+        self._file = open(self.path, "a", encoding="utf-8")
+        from torch.utils.tensorboard import SummaryWriter  # slow import; only when a run starts
+
+        self._tb = SummaryWriter(str(self.run_dir), purge_step=purge_step)
+
+    def log(self, kind: str, step: int, values: dict[str, Any]) -> None:
+        """Write one record and its numeric values as TensorBoard scalars."""
+        record = {"kind": kind, "step": int(step), **{k: _clean(v) for k, v in values.items()}}
+        self._file.write(json.dumps(record) + "\n")
+        for key, value in values.items():
+            if (
+                isinstance(value, (int, float))
+                and not isinstance(value, bool)
+                and value is not None
+            ):
+                self._tb.add_scalar(f"{kind}/{key}", value, step)
+
+    def flush(self) -> int:
+        """Flush both sinks; returns the byte size of ``metrics.jsonl`` (a resume offset)."""
+        self._file.flush()
+        os.fsync(self._file.fileno())
+        self._tb.flush()
+        return self.path.stat().st_size
+
+    def close(self) -> None:
+        """Flush and close."""
+        self.flush()
+        self._file.close()
+        self._tb.close()
+
+
+def read_metrics(run_dir: Path, kind: str | None = None) -> list[dict[str, Any]]:
+    """The records of ``metrics.jsonl`` (of one ``kind`` if given)."""
+    with open(Path(run_dir) / "metrics.jsonl", encoding="utf-8") as f:
+        records = [json.loads(line) for line in f if line.strip()]
+    return [r for r in records if kind is None or r["kind"] == kind]
+
+
+def summarize(run_dir: Path, total_steps: int, window: int, extra: dict[str, Any]) -> dict:
+    """The paper's headline metric and friends, written to ``summary.json``.
+
+    ``return_report_last``: mean episode return at the spec's ``report_w_c`` over the episodes that
+    ended within the last ``window`` training steps (the paper's "last 50k steps", Sec. V/VI).
+    """
+    episodes = [e for e in read_metrics(run_dir, "episode") if e["step"] > total_steps - window]
+    summary: dict[str, Any] = {"total_steps": total_steps, "window": window, **extra}
+    summary["episodes_in_window"] = len(episodes)
+    keys = ["return_report", "return", "return_base", "length"]
+    if episodes:
+        keys += [k for k in episodes[-1] if k.startswith("term/")]
+    for key in keys:
+        values = [e[key] for e in episodes if e.get(key) is not None]
+        summary[f"{key}_last"] = sum(values) / len(values) if values else None
+    successes = [e["is_success"] for e in episodes if "is_success" in e]
+    if successes:
+        summary["success_rate_last"] = sum(successes) / len(successes)
+    with open(Path(run_dir) / "summary.json", "w", encoding="utf-8") as f:
+        json.dump(summary, f, indent=2)
+    return summary

@@ -1,0 +1,402 @@
+"""Session: everything of a training run that is not the algorithm.
+
+It owns the env, the TermReplayBuffer, the RewardCurriculum, the RNGs, the run directory
+(``config.json``, ``metrics.jsonl``, TensorBoard, ``checkpoint.pt``, ``summary.json``) and the
+progress bar, and offers the agent's main loop a handful of calls (Algorithm 1 of the paper)::
+
+    while not run.done:
+        run.collect(policy)              # steps_per_iter env steps into the buffer
+        run.check_curriculum(agent)      # offer last iteration's fit loss; reset ablations
+        for _ in range(run.updates_due()):
+            agent.update(run.sample(), run.curriculum.weights())
+        run.end_iteration(agent, agent.iteration_metrics())   # log, evaluate, checkpoint
+    run.finish(agent)
+
+Exact resumption: checkpoints are written only at iteration boundaries. Every episode is reset with
+a seed drawn from the run's numpy generator, and the checkpoint stores that seed and the actions taken
+since; on resume the env is reset with the seed and the actions are replayed, which restores the env
+exactly for any env that is deterministic given its reset seed (checked: the replayed observation
+must equal the stored one bit for bit).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import random
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from rc_agents import checkpoint
+from rc_agents.buffer import TermReplayBuffer
+from rc_agents.config import ConfigError, TrainArgs, changed_fields, check_common, resolve
+from rc_agents.curriculum import RewardCurriculum
+from rc_agents.envs import EpisodeTracker, make_env, reward_family
+from rc_agents.evaluation import evaluate
+from rc_agents.runlog import RunLogger, summarize
+from rc_envs import reward_spec_of
+
+CHECKPOINT_FORMAT = 1
+
+
+class Agent(Protocol):
+    """What the session needs from an algorithm."""
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        """Deterministic action (evaluation)."""
+
+    def fit_loss(self) -> float | None:
+        """Mean fit loss J_{pi,Q} of the last iteration's actor updates (None if there were none)."""
+
+    def reset_parameters(self) -> None:
+        """Re-initialise networks and optimizers (the weights-reset ablation)."""
+
+    def state_dict(self) -> dict: ...
+
+    def load_state_dict(self, state: dict) -> None: ...
+
+
+class Session:
+    """A training run's env, buffer, curriculum, RNGs, logs and checkpoints (see module docstring).
+
+    Build one with ``Session.start``; ``args`` then holds the resolved flags written to config.json.
+    """
+
+    def __init__(self, args: TrainArgs, algo: str, run_dir: Path, env, family: str | None):
+        self.args, self.algo, self.run_dir = args, algo, run_dir
+        self.env, self.family = env, family
+        self.spec = reward_spec_of(env)
+        self.obs_dim = int(np.prod(env.observation_space.shape))
+        self.action_dim = int(np.prod(env.action_space.shape))
+        self.low = env.action_space.low.astype(np.float32)
+        self.high = env.action_space.high.astype(np.float32)
+        random.seed(args.seed)
+        torch.manual_seed(args.seed)
+        self.rng = np.random.default_rng(args.seed)
+        if args.torch_threads:
+            torch.set_num_threads(args.torch_threads)
+        self.buffer = TermReplayBuffer(
+            args.buffer_size,
+            env.observation_space.shape,
+            self.action_dim,
+            self.spec.n_terms,
+            obs_dtype=env.observation_space.dtype,
+        )
+        self.curriculum = RewardCurriculum(
+            self.spec,
+            mode=args.curriculum,
+            threshold=args.switch_threshold,
+            patience=args.switch_patience,
+            switch_step=args.switch_step,
+            reset_on_switch=args.reset_on_switch,
+        )
+        self.tracker = EpisodeTracker(self.spec)
+        self.step = 0
+        self.iteration = 0
+        self.episode = 0
+        self.last_return: float | None = None
+        self.elapsed = 0.0  # wall seconds over all sessions of this run
+        self._collected = 0
+        self._t_iter = time.perf_counter()
+        self._eval_env = None
+        self._obs: np.ndarray | None = None
+        self._episode_seed = 0
+        self._episode_actions: list[np.ndarray] = []
+        self._resume_state: dict | None = None
+        self.logger: RunLogger | None = None
+        self.bar: tqdm | None = None
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def start(
+        cls,
+        args: TrainArgs,
+        algo: str,
+        defaults: dict[str, dict],
+        check: Callable[[TrainArgs, Any], None] | None = None,
+    ) -> Session:
+        """Validate flags, make the env, resolve per-family defaults, open or resume the run dir.
+
+        Everything that can be wrong with the flags fails here, with a ``ConfigError`` (or
+        ``EnvError``) naming the problem, before any env step or file is written.
+        ``check(args, env)`` validates the algorithm's own flags after resolution.
+        """
+        state = None
+        if args.resume is not None:
+            extra = [f for f in changed_fields(args) if f != "resume"]
+            if extra:
+                flags = ", ".join("--" + f.replace("_", "-") for f in extra)
+                raise ConfigError(f"--resume continues a run with its saved flags; drop {flags}")
+            run_dir = Path(args.resume)
+            if not (run_dir / "checkpoint.pt").is_file():
+                raise ConfigError(f"--resume {run_dir}: no checkpoint.pt there")
+            state = checkpoint.load(run_dir / "checkpoint.pt")
+            if state.get("algo") != algo:
+                raise ConfigError(
+                    f"--resume {run_dir}: checkpoint is {state.get('algo')}, not {algo}"
+                )
+            args = type(args)(**{**state["args"], "resume": None})
+        check_common(args)
+        env = make_env(args.env_id, args.w_c)
+        family = reward_family(env)
+        args = resolve(args, family, defaults)
+        if args.curriculum == "auto" and args.switch_threshold is None:
+            env.close()
+            raise ConfigError(
+                f"env {args.env_id!r} (family {family}) has no default switch threshold: "
+                "pass --switch-threshold"
+            )
+        if check is not None:
+            try:
+                check(args, env)
+            except ConfigError:
+                env.close()
+                raise
+        if state is None:
+            name = args.run_name or (
+                f"{args.env_id.replace('/', '_')}__{algo}__{args.seed}__{int(time.time())}"
+            )
+            run_dir = Path(args.runs_dir) / name
+            if (run_dir / "checkpoint.pt").exists():
+                env.close()
+                raise ConfigError(f"{run_dir} already holds a run; use --resume {run_dir}")
+            args = dataclasses.replace(args, run_name=name)
+        session = cls(args, algo, run_dir, env, family)
+        session._resume_state = state
+        return session
+
+    def open(self) -> None:
+        """Create the run directory and logs (a fresh run) or truncate them to the checkpoint."""
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        state = self._resume_state
+        if state is None:
+            config = {
+                "algo": self.algo,
+                **dataclasses.asdict(self.args),
+                "reward_family": self.family,
+                "reward_spec": {
+                    "terms": list(self.spec.terms),
+                    "base": dict(self.spec.base),
+                    "constraint": dict(self.spec.constraint),
+                    "w_c": self.spec.w_c,
+                    "report_w_c": self.spec.report_w_c,
+                },
+                "obs_dim": self.obs_dim,
+                "action_dim": self.action_dim,
+            }
+            with open(self.run_dir / "config.json", "w", encoding="utf-8") as f:
+                json.dump(config, f, indent=2)
+            self.logger = RunLogger(self.run_dir)
+            self._new_episode()
+        else:
+            self.logger = RunLogger(
+                self.run_dir, offset=state["metrics_offset"], purge_step=state["step"] + 1
+            )
+        self.bar = tqdm(
+            total=self.args.total_timesteps,
+            initial=self.step if state is None else state["step"],
+            unit="step",
+            dynamic_ncols=True,
+            disable=not self.args.progress,
+            desc=f"{self.algo} {self.args.env_id}",
+        )
+
+    def restore(self, agent: Agent) -> None:
+        """Open the run; when resuming, restore agent and session from the checkpoint exactly."""
+        self.open()
+        state = self._resume_state
+        self._resume_state = None
+        if state is None:
+            return
+        agent.load_state_dict(state["agent"])
+        self.buffer.load_state_dict(state["buffer"])
+        self.curriculum.load_state_dict(state["curriculum"])
+        self.tracker.load_state_dict(state["tracker"])
+        self.step, self.iteration = int(state["step"]), int(state["iteration"])
+        self.episode, self.last_return = int(state["episode"]), state["last_return"]
+        self.elapsed = float(state["elapsed"])
+        self._replay_episode(int(state["episode_seed"]), state["episode_actions"], state["obs"])
+        checkpoint.set_rng_state(self.rng, state["rng"])
+
+    def _replay_episode(self, seed: int, actions: torch.Tensor, obs: torch.Tensor) -> None:
+        self._obs, _ = self.env.reset(seed=seed)
+        self._episode_seed, self._episode_actions = seed, []
+        for a in actions.numpy():
+            self._obs, *_ = self.env.step(a)
+            self._episode_actions.append(a)
+        if not np.array_equal(np.asarray(self._obs), obs.numpy()):
+            raise RuntimeError(
+                f"{self.args.env_id}: replaying the current episode from its reset seed gave a "
+                "different observation; the env is not deterministic and cannot be resumed exactly"
+            )
+
+    # ------------------------------------------------------------------ the loop
+    @property
+    def done(self) -> bool:
+        """Whether the run has collected its ``total_timesteps``."""
+        return self.step >= self.args.total_timesteps
+
+    @property
+    def warming_up(self) -> bool:
+        """Whether the next env step is part of the random-action warm-up."""
+        return self.step < self.args.learning_starts
+
+    def random_action(self) -> np.ndarray:
+        """A uniform random action in the Box, drawn from the run's generator."""
+        return self.rng.uniform(self.low, self.high).astype(np.float32)
+
+    def _new_episode(self) -> None:
+        self._episode_seed = int(self.rng.integers(2**31 - 1))
+        self._episode_actions = []
+        self._obs, _ = self.env.reset(seed=self._episode_seed)
+
+    def collect(self, policy: Callable[[np.ndarray], np.ndarray]) -> None:
+        """Run one iteration's env steps (random actions during warm-up, else ``policy(obs)``)."""
+        t0 = time.perf_counter()
+        n = min(self.args.steps_per_iter, self.args.total_timesteps - self.step)
+        spec, buffer, tracker = self.spec, self.buffer, self.tracker
+        for _ in range(n):
+            obs = self._obs
+            action = self.random_action() if self.warming_up else policy(obs)
+            next_obs, _, terminated, truncated, info = self.env.step(action)
+            terms = spec.term_vector(info["reward_terms"])
+            done = terminated or truncated
+            # Store `terminated` only: a truncated episode is bootstrapped through (Gymnasium's
+            # time-limit semantics); its real final observation is kept (cleanrl's final-obs fix).
+            buffer.add(obs, action, terms, terminated, next_obs, done)
+            self._episode_actions.append(action)
+            tracker.add(terms)
+            self.step += 1
+            if done:
+                self._log_episode(info)
+                self._new_episode()
+            else:
+                self._obs = next_obs
+        self._collected = n
+        self._t_iter = t0
+
+    def _log_episode(self, info: dict) -> None:
+        record = self.tracker.finish(info)
+        record["episode"] = self.episode
+        record["phase"] = self.curriculum.phase
+        self.episode += 1
+        self.last_return = record["return"]
+        self.logger.log("episode", self.step, record)
+
+    def check_curriculum(self, agent: Agent) -> bool:
+        """Offer the previous iteration's fit loss to the switch rule; apply reset ablations."""
+        switched = self.curriculum.observe(self.step, agent.fit_loss())
+        if switched:
+            reset = self.curriculum.reset_on_switch
+            if reset == "weights":
+                agent.reset_parameters()
+            elif reset == "buffer":
+                self.buffer.clear()
+                # The current episode restarts its chain in the emptied buffer with its current obs.
+            self.logger.log("switch", self.step, {"phase": 1, "reset_on_switch": reset})
+        return switched
+
+    def updates_due(self) -> int:
+        """Gradient steps of this iteration: one per env step collected (replay ratio 1)."""
+        if self.warming_up or len(self.buffer) == 0:
+            return 0
+        return self._collected
+
+    def sample(self) -> dict[str, torch.Tensor]:
+        """A minibatch from the buffer."""
+        return self.buffer.sample(self.args.batch_size, self.rng)
+
+    def end_iteration(self, agent: Agent, metrics: dict[str, Any]) -> None:
+        """Log the iteration, evaluate and checkpoint when due, advance the progress bar."""
+        self.iteration += 1
+        now = time.perf_counter()
+        self.elapsed += now - self._t_iter
+        c = self.curriculum
+        record = {
+            "iteration": self.iteration,
+            "phase": c.phase,
+            "fit_loss": c.last_fit_loss,
+            "below": c.below,
+            "switch_step": c.switch_step,
+            "buffer": len(self.buffer),
+            **metrics,
+            "sps": self._collected / max(now - self._t_iter, 1e-9),
+            "time": self.elapsed,
+        }
+        self.logger.log("iteration", self.step, record)
+        a = self.args
+        if a.eval_every and self.iteration % a.eval_every == 0:
+            self.evaluate(agent)
+        if self.done or (a.checkpoint_every and self.iteration % a.checkpoint_every == 0):
+            self.save(agent)
+        self.bar.update(self._collected)
+        postfix = {"phase": c.phase}
+        if self.last_return is not None:
+            postfix["return"] = f"{self.last_return:.1f}"
+        if c.last_fit_loss is not None:
+            postfix["fit"] = f"{c.last_fit_loss:.1f}"
+        self.bar.set_postfix(postfix, refresh=False)
+
+    def evaluate(self, agent: Agent) -> dict[str, float]:
+        """Deterministic evaluation, logged as kind ``eval``."""
+        if self._eval_env is None:
+            self._eval_env = make_env(self.args.env_id, self.args.w_c)
+        seed = self.args.seed * 1_000_003 + 7919 * self.iteration  # independent of the train RNGs
+        result = evaluate(self._eval_env, agent.act, self.args.eval_episodes, seed)
+        self.logger.log("eval", self.step, result)
+        return result
+
+    def save(self, agent: Agent) -> None:
+        """Write ``checkpoint.pt`` atomically (at an iteration boundary)."""
+        offset = self.logger.flush()
+        state = {
+            "format": CHECKPOINT_FORMAT,
+            "algo": self.algo,
+            "args": dataclasses.asdict(self.args),
+            "step": self.step,
+            "iteration": self.iteration,
+            "episode": self.episode,
+            "last_return": self.last_return,
+            "elapsed": self.elapsed,
+            "metrics_offset": offset,
+            "episode_seed": self._episode_seed,
+            "episode_actions": torch.from_numpy(
+                np.array(self._episode_actions, dtype=np.float32).reshape(-1, self.action_dim)
+            ),
+            "obs": torch.from_numpy(np.array(self._obs)),
+            "tracker": self.tracker.state_dict(),
+            "buffer": self.buffer.state_dict(),
+            "curriculum": self.curriculum.state_dict(),
+            "rng": checkpoint.rng_state(self.rng),
+            "agent": agent.state_dict(),
+        }
+        checkpoint.save_atomic(state, self.run_dir / "checkpoint.pt")
+
+    def finish(self, agent: Agent) -> dict[str, Any]:
+        """Write ``summary.json``, close logs and envs; returns the summary."""
+        self.bar.close()
+        self.logger.close()
+        summary = summarize(
+            self.run_dir,
+            self.step,
+            self.args.summary_window,
+            {
+                "algo": self.algo,
+                "env_id": self.args.env_id,
+                "seed": self.args.seed,
+                "curriculum": self.args.curriculum,
+                "switch_step": self.curriculum.switch_step,
+                "episodes": self.episode,
+                "wall_seconds": self.elapsed,
+            },
+        )
+        self.env.close()
+        if self._eval_env is not None:
+            self._eval_env.close()
+        return summary
