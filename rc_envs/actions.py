@@ -16,7 +16,28 @@ def clip_action(action: object, low: np.ndarray, high: np.ndarray) -> np.ndarray
     a = np.asarray(action, dtype=np.float64)
     if a.shape != low.shape:
         raise ValueError(f"action must have shape {low.shape}, got shape {a.shape}: {action!r}")
-    # One reduction is the fast path: a sum is finite unless some entry is NaN/inf (or it overflows).
-    if not math.isfinite(np.add.reduce(a)) and not np.isfinite(a).all():
+    # Fast path: a sum is finite unless some entry is NaN/inf (or the sum overflows, checked exactly).
+    if not math.isfinite(sum(a.tolist())) and not np.isfinite(a).all():
         raise ValueError(f"action must be finite, got {action!r}")
     return np.minimum(np.maximum(a, low), high)
+
+
+def clip_unit_action(action: object, shape: tuple[int, ...]) -> tuple[np.ndarray, float]:
+    """Check and clip an action of a ``[-1, 1]^d`` Box; return it with its L1 norm ``sum |a_i|``.
+
+    The same checks and clipping as :func:`clip_action`, fused with the norm that action penalties
+    need, at about half the cost per step: an action already inside the box is returned as is (as a
+    float64 array, possibly the caller's own). The norm is summed in order over the clipped entries,
+    so for ``d < 8`` it equals ``np.abs(clipped).sum()`` bit for bit.
+    """
+    a = np.asarray(action, dtype=np.float64)
+    if a.shape != shape:
+        raise ValueError(f"action must have shape {shape}, got shape {a.shape}: {action!r}")
+    values = a.tolist() if a.ndim == 1 else a.ravel().tolist()
+    norm = sum(map(abs, values))  # NaN or inf anywhere makes it non-finite
+    if not math.isfinite(norm) and not np.isfinite(a).all():
+        raise ValueError(f"action must be finite, got {action!r}")
+    if max(map(abs, values)) <= 1.0:
+        return a, norm
+    a = np.clip(a, -1.0, 1.0)
+    return a, sum(map(abs, a.ravel().tolist()))

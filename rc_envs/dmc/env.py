@@ -8,9 +8,8 @@ import gymnasium as gym
 import numpy as np
 from dm_control import suite
 
-from rc_envs.actions import clip_action
+from rc_envs.actions import clip_unit_action
 from rc_envs.spec import RewardSpec, check_weight
-from rc_envs.terms import action_l1_penalty
 
 
 def dmc_reward_spec(w_c: float = 1.0) -> RewardSpec:
@@ -110,11 +109,11 @@ class DMControlEnv(gym.Env):
         self._seeded = False
 
         action_spec = self._dmc.action_spec()
-        self._low = np.asarray(action_spec.minimum, dtype=np.float64)
-        self._high = np.asarray(action_spec.maximum, dtype=np.float64)
-        self.action_space = gym.spaces.Box(
-            self._low.astype(np.float32), self._high.astype(np.float32), dtype=np.float32
-        )
+        if not (np.all(action_spec.minimum == -1.0) and np.all(action_spec.maximum == 1.0)):
+            raise ValueError(f"{domain}-{task}: the action penalty needs [-1, 1] actions")
+        self._action_shape = action_spec.shape
+        self._action_dim = int(np.prod(action_spec.shape))
+        self.action_space = gym.spaces.Box(-1.0, 1.0, action_spec.shape, dtype=np.float32)
         layout, start = [], 0
         for key, array_spec in self._dmc.observation_spec().items():
             size = int(np.prod(array_spec.shape))
@@ -125,6 +124,7 @@ class DMControlEnv(gym.Env):
         self._obs_slices = tuple((key, slice(a, b)) for key, a, b in layout)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (start,), dtype=np.float32)
         self._weights = self.reward_spec.weights()
+        self._term_values = np.zeros(self.reward_spec.n_terms)
         self._steps = 0
 
     def _flatten(self, observation: dict[str, Any]) -> np.ndarray:
@@ -159,11 +159,19 @@ class DMControlEnv(gym.Env):
     def step(self, action):
         if not self._seeded:
             raise RuntimeError("call reset() before step()")
-        action = clip_action(action, self._low, self._high)
+        action, l1_norm = clip_unit_action(action, self._action_shape)
         task_reward, observation, discount = self._simulate(action)
         self._steps += 1
-        terms = {"task": float(task_reward), "action": float(action_l1_penalty(action))}
-        reward = float(np.array((terms["task"], terms["action"])) @ self._weights)
+        task_term = float(task_reward)
+        action_term = -l1_norm / self._action_dim  # terms.action_l1_penalty, bit for bit
+        # The reward is the term vector dotted with the weights through numpy, as users compute
+        # ``terms @ spec.weights()``: BLAS may fuse multiply-adds, so plain float arithmetic can
+        # differ in the last bit.
+        values = self._term_values
+        values[0] = task_term
+        values[1] = action_term
+        reward = float(values.dot(self._weights))
+        terms = {"task": task_term, "action": action_term}
         # dm_control ends an episode with discount 0 on a terminal state; any other end and the
         # time limit are truncations (dm_env's convention, as Shimmy maps it).
         terminated = discount is not None and discount == 0.0
