@@ -12,6 +12,7 @@ from __future__ import annotations
 import gymnasium as gym
 
 from rc_envs.dmc import DMC_IDS, register_dmc_envs
+from rc_envs.robot import register_robot_envs
 from rc_envs.spec import RewardSpec
 from rc_envs.wrappers import ActionPenalty, DecomposedReward
 
@@ -36,3 +37,4 @@ def reward_spec_of(env: gym.Env) -> RewardSpec:
 
 
 register_dmc_envs()
+register_robot_envs()
