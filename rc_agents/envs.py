@@ -81,7 +81,7 @@ class EpisodeTracker:
             "return_report": float(self.sums @ self._w_report),
             "return_base": float(self.sums @ self._w_base),
         }
-        for name, value in zip(self.spec.terms, self.sums):
+        for name, value in zip(self.spec.terms, self.sums, strict=True):
             record[f"term/{name}"] = float(value)
         if "outcome" in info:
             record["outcome"] = None if info["outcome"] is None else str(info["outcome"])

@@ -23,7 +23,8 @@ class EnsembleMLP(nn.Module):
         dims = [in_dim, *hidden, out_dim]
         self.n = n
         self.weights = nn.ParameterList(
-            nn.Parameter(torch.empty(n, d_in, d_out)) for d_in, d_out in zip(dims[:-1], dims[1:])
+            nn.Parameter(torch.empty(n, d_in, d_out))
+            for d_in, d_out in zip(dims[:-1], dims[1:], strict=True)
         )
         self.biases = nn.ParameterList(nn.Parameter(torch.empty(n, 1, d)) for d in dims[1:])
         self.reset_parameters()
@@ -31,7 +32,7 @@ class EnsembleMLP(nn.Module):
     def reset_parameters(self) -> None:
         """Initialise like ``nn.Linear``: U(-1/sqrt(fan_in), 1/sqrt(fan_in)) for weights and biases."""
         with torch.no_grad():
-            for w, b in zip(self.weights, self.biases):
+            for w, b in zip(self.weights, self.biases, strict=True):
                 for k in range(self.n):
                     # nn.Linear keeps its weight as (out, in); init that view so the draws match it.
                     nn.init.kaiming_uniform_(w[k].T, a=math.sqrt(5))
@@ -47,7 +48,7 @@ class EnsembleMLP(nn.Module):
         """
         last = len(self.weights) - 1
         h = x.expand(self.n, *x.shape)
-        for i, (w, b) in enumerate(zip(self.weights, self.biases)):
+        for i, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
             if detach:
                 w, b = w.detach(), b.detach()
             h = torch.baddbmm(b, h, w)
@@ -59,7 +60,7 @@ class EnsembleMLP(nn.Module):
         """Output of member ``k`` alone, shape ``(batch, out_dim)`` (TD3's actor loss needs Q1 only)."""
         last = len(self.weights) - 1
         h = x
-        for i, (w, b) in enumerate(zip(self.weights, self.biases)):
+        for i, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
             wk, bk = w[k], b[k]
             if detach:
                 wk, bk = wk.detach(), bk.detach()
@@ -73,7 +74,7 @@ def mlp(in_dim: int, out_dim: int, hidden: Sequence[int] = (256, 256)) -> nn.Seq
     """A ReLU MLP of ``nn.Linear`` layers (the paper's 2x256)."""
     dims = [in_dim, *hidden]
     layers: list[nn.Module] = []
-    for d_in, d_out in zip(dims[:-1], dims[1:]):
+    for d_in, d_out in zip(dims[:-1], dims[1:], strict=True):
         layers += [nn.Linear(d_in, d_out), nn.ReLU()]
     layers.append(nn.Linear(dims[-1], out_dim))
     return nn.Sequential(*layers)

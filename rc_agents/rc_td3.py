@@ -132,16 +132,7 @@ class RCTD3:
     def update_on_reward(self, obs, actions, reward, terminated, next_obs) -> None:
         """The TD3 update for given rewards (shape ``(batch,)``)."""
         a = self.args
-        with torch.no_grad():
-            noise = (torch.randn_like(actions) * a.policy_noise).clamp_(-a.noise_clip, a.noise_clip)
-            next_actions = self.actor_target(next_obs) + noise * self.actor.action_scale
-            # Clamp with the full low/high vectors, not low[0]/high[0] (cleanrl #196).
-            next_actions = torch.clamp(next_actions, self.actor.low, self.actor.high)
-            q_next = self.critic_target(torch.cat([next_obs, next_actions], 1)).amin(0)
-            # Bootstrap through truncation: only true terminal states stop it.
-            target = torch.addcmul(
-                reward[:, None], (1.0 - terminated)[:, None], q_next, value=a.gamma
-            )
+        target = self.td_target(reward, terminated, next_obs)
         q = self.critic(torch.cat([obs, actions], 1))  # (2, batch, 1)
         critic_loss = (q - target).pow(2).mean((1, 2)).sum()  # MSE(Q1) + MSE(Q2)
         self.critic_opt.zero_grad(set_to_none=True)
@@ -159,6 +150,19 @@ class RCTD3:
             polyak(*self._pairs, a.tau)
             self._fit_sum += actor_loss.detach()
             self._fit_n += 1
+
+    @torch.no_grad()
+    def td_target(self, reward, terminated, next_obs) -> torch.Tensor:
+        """y = r_cr + gamma (1 - terminated) min_i Q_targ,i(s', a~'), shape ``(batch, 1)``."""
+        a = self.args
+        noise = torch.randn(next_obs.shape[0], self.actor.low.shape[0]) * a.policy_noise
+        noise = noise.clamp_(-a.noise_clip, a.noise_clip)
+        next_actions = self.actor_target(next_obs) + noise * self.actor.action_scale
+        # Clamp with the full low/high vectors, not low[0]/high[0] (cleanrl #196).
+        next_actions = torch.clamp(next_actions, self.actor.low, self.actor.high)
+        q_next = self.critic_target(torch.cat([next_obs, next_actions], 1)).amin(0)
+        # Bootstrap through truncation: only true terminal states stop it.
+        return torch.addcmul(reward[:, None], (1.0 - terminated)[:, None], q_next, value=a.gamma)
 
     def end_iteration(self) -> dict[str, float | None]:
         """Means of the iteration's losses (the fit loss is kept for the next curriculum check)."""

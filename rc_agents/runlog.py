@@ -33,7 +33,7 @@ class RunLogger:
         if offset is not None and self.path.exists():
             with open(self.path, "r+b") as f:
                 f.truncate(offset)
-        self._file = open(self.path, "a", encoding="utf-8")
+        self._file = open(self.path, "a", encoding="utf-8")  # noqa: SIM115 (closed in close())
         from torch.utils.tensorboard import SummaryWriter  # slow import; only when a run starts
 
         self._tb = SummaryWriter(str(self.run_dir), purge_step=purge_step)

@@ -1,0 +1,264 @@
+"""RC-SAC: SAC (Haarnoja et al., 2018) with the two-phase reward curriculum (Freitag et al., Sec. III-A).
+
+    python -m rc_agents.rc_sac --env-id rc_envs/finger-spin-v0
+    python -m rc_agents.rc_sac --env-id rc_envs/finger-spin-v0 --curriculum off   # the SAC baseline
+    python -m rc_agents.rc_sac --resume runs/<run_name>
+
+Each iteration collects ``steps_per_iter`` env steps, offers the curriculum the mean fit loss
+``J = -min_i Q_i(s, a~)`` (the actor loss without its entropy term, Sec. III-C) of the previous
+iteration's actor updates, then runs as many gradient steps on ``r_cr = terms @ curriculum.weights()``.
+The temperature starts at alpha_init = 1.0, is tuned towards the target entropy -dim(A) and is
+clipped below at alpha_min = 1e-4 (Sec. III-A).
+
+Per-family defaults (when the flag is not given): gamma 0.99; switch threshold -50 on "dmc", -20 on
+"robot". The env, buffer, curriculum, logs and checkpoints live in ``rc_agents.session``.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from rc_agents.config import ConfigError, TrainArgs, cli
+from rc_agents.nets import EnsembleMLP, adam, mlp, polyak
+from rc_agents.session import Session
+
+
+@dataclass
+class Args(TrainArgs):
+    """RC-SAC flags (the shared ones are in ``rc_agents.config.TrainArgs``)."""
+
+    alpha_init: float = 1.0
+    """initial entropy temperature alpha_init."""
+    alpha_min: float = 1e-4
+    """alpha is clipped below at this value."""
+    autotune: bool = True
+    """tune alpha towards the target entropy (the entropy-constrained SAC variant)."""
+    target_entropy: float | None = None
+    """target entropy of the alpha tuning (default: -dim(A))."""
+
+
+DEFAULTS = {
+    "gamma": {None: 0.99},
+    "switch_threshold": {"dmc": -50.0, "robot": -20.0},
+}
+
+LOG_STD_MIN, LOG_STD_MAX = -5.0, 2.0  # cleanrl's bounds on the policy's log std
+HALF_LOG_2PI = 0.5 * math.log(2 * math.pi)
+
+
+def check_args(args: Args, env) -> None:
+    """Validate the SAC flags."""
+    if not (math.isfinite(args.alpha_init) and args.alpha_init > 0):
+        raise ConfigError(f"--alpha-init must be positive, got {args.alpha_init}")
+    if not (math.isfinite(args.alpha_min) and 0 < args.alpha_min <= args.alpha_init):
+        raise ConfigError(f"--alpha-min must be in (0, alpha-init], got {args.alpha_min}")
+
+
+class Actor(nn.Module):
+    """Tanh-squashed Gaussian policy; one MLP head gives the mean and the log std."""
+
+    def __init__(self, obs_dim: int, action_dim: int, low: np.ndarray, high: np.ndarray):
+        super().__init__()
+        self.net = mlp(obs_dim, 2 * action_dim)
+        low_t, high_t = torch.as_tensor(low), torch.as_tensor(high)
+        self.register_buffer("action_scale", (high_t - low_t) / 2)
+        self.register_buffer("action_bias", (high_t + low_t) / 2)
+        self.register_buffer("log_scale_sum", torch.log(self.action_scale).sum())
+
+    def forward(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        mean, log_std = self.net(obs).chunk(2, dim=-1)
+        log_std = LOG_STD_MIN + 0.5 * (LOG_STD_MAX - LOG_STD_MIN) * (torch.tanh(log_std) + 1)
+        return mean, log_std
+
+    def sample(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """A reparameterised action a~ and its log-probability, shape ``(batch, 1)``."""
+        mean, log_std = self(obs)
+        eps = torch.randn_like(mean)
+        x = mean + log_std.exp() * eps
+        # log N(x; mean, std) - log|da/dx|, with log(1 - tanh(x)^2) = 2 (log 2 - x - softplus(-2x))
+        # (the numerically stable form of Haarnoja et al. 2018, App. C).
+        log_prob = -0.5 * eps.square() - log_std - HALF_LOG_2PI
+        log_det = 2.0 * (math.log(2.0) - x - F.softplus(-2.0 * x))
+        logp = (log_prob - log_det).sum(-1, keepdim=True) - self.log_scale_sum
+        return torch.tanh(x) * self.action_scale + self.action_bias, logp
+
+    def mode(self, obs: torch.Tensor) -> torch.Tensor:
+        """The deterministic action tanh(mean) (evaluation)."""
+        return torch.tanh(self(obs)[0]) * self.action_scale + self.action_bias
+
+
+class RCSAC:
+    """The networks, optimizers and update of RC-SAC."""
+
+    def __init__(self, obs_dim: int, action_dim: int, low: np.ndarray, high: np.ndarray, args):
+        self.args = args
+        self.target_entropy = (
+            -float(action_dim) if args.target_entropy is None else float(args.target_entropy)
+        )
+        self.log_alpha_min = math.log(args.alpha_min)
+        self.actor = Actor(obs_dim, action_dim, low, high)
+        self.critic = EnsembleMLP(2, obs_dim + action_dim)  # Q1 and Q2 as one batched network
+        self.critic_target = copy.deepcopy(self.critic)
+        self.log_alpha = nn.Parameter(torch.tensor(math.log(args.alpha_init)))
+        self._make_optimizers()
+        self._pairs = (list(self.critic_target.parameters()), list(self.critic.parameters()))
+        self.updates = 0
+        self._last_fit: float | None = None
+        self._reset_stats()
+
+    def _make_optimizers(self) -> None:
+        lr = self.args.learning_rate
+        self.actor_opt = adam(self.actor.parameters(), lr)
+        self.critic_opt = adam(self.critic.parameters(), lr)
+        self.alpha_opt = adam([self.log_alpha], lr)
+
+    def _reset_stats(self) -> None:
+        # Accumulated on-device: no host sync per update, one .item() per iteration.
+        self._sums = torch.zeros(4)  # fit loss, critic loss, actor loss, entropy (-log pi)
+        self._n = 0
+
+    @torch.no_grad()
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        """Deterministic action tanh(mean) (evaluation)."""
+        return self.actor.mode(torch.as_tensor(obs, dtype=torch.float32)[None])[0].numpy()
+
+    @torch.no_grad()
+    def explore(self, obs: np.ndarray) -> np.ndarray:
+        """a ~ pi(.|s) (Algorithm 1, SAC branch)."""
+        action, _ = self.actor.sample(torch.as_tensor(obs, dtype=torch.float32)[None])
+        return action[0].numpy()
+
+    @property
+    def alpha(self) -> float:
+        return math.exp(self.log_alpha.item())
+
+    def update(self, batch: dict[str, torch.Tensor], weights: torch.Tensor) -> None:
+        """One gradient step on r_cr = terms @ weights (Eq. 2), computed on the sampled batch."""
+        reward = batch["terms"] @ weights
+        self.update_on_reward(
+            batch["obs"], batch["actions"], reward, batch["terminated"], batch["next_obs"]
+        )
+
+    def update_on_reward(self, obs, actions, reward, terminated, next_obs) -> None:
+        """The SAC update for given rewards (shape ``(batch,)``)."""
+        a = self.args
+        alpha = self.log_alpha.detach().exp()
+        target = self.td_target(reward, terminated, next_obs, alpha)
+        q = self.critic(torch.cat([obs, actions], 1))  # (2, batch, 1)
+        critic_loss = (q - target).pow(2).mean((1, 2)).sum()  # MSE(Q1) + MSE(Q2)
+        self.critic_opt.zero_grad(set_to_none=True)
+        critic_loss.backward()
+        self.critic_opt.step()
+
+        pi, logp = self.actor.sample(obs)
+        # min_i Q_i(s, a~) with the critic's weights detached (only the actor steps here).
+        q_pi = self.critic(torch.cat([obs, pi], 1), detach=True).amin(0)
+        actor_loss = (alpha * logp - q_pi).mean()
+        self.actor_opt.zero_grad(set_to_none=True)
+        actor_loss.backward()
+        self.actor_opt.step()
+
+        logp = logp.detach()
+        if a.autotune:
+            # J(alpha) = E[-alpha (log pi + target entropy)] (Sec. III-A); its gradient w.r.t.
+            # log alpha is written directly, saving a backward pass over a scalar graph.
+            self.log_alpha.grad = -(alpha * (logp.mean() + self.target_entropy))
+            self.alpha_opt.step()
+            with torch.no_grad():
+                self.log_alpha.clamp_(min=self.log_alpha_min)  # alpha >= alpha_min
+        polyak(*self._pairs, a.tau)
+        self.updates += 1
+        self._n += 1
+        stats = torch.stack([-q_pi.detach().mean(), critic_loss.detach(), actor_loss.detach()])
+        self._sums[:3] += stats
+        self._sums[3] -= logp.mean()
+
+    @torch.no_grad()
+    def td_target(self, reward, terminated, next_obs, alpha: torch.Tensor) -> torch.Tensor:
+        """y = r_cr + gamma (1 - terminated) [min_i Q_targ,i(s', a~') - alpha log pi(a~'|s')]."""
+        next_actions, next_logp = self.actor.sample(next_obs)
+        q_next = self.critic_target(torch.cat([next_obs, next_actions], 1)).amin(0)
+        soft_next = q_next - alpha * next_logp
+        # Bootstrap through truncation: only true terminal states stop it.
+        return torch.addcmul(
+            reward[:, None], (1.0 - terminated)[:, None], soft_next, value=self.args.gamma
+        )
+
+    def end_iteration(self) -> dict[str, float | None]:
+        """Means of the iteration's losses (the fit loss is kept for the next curriculum check)."""
+        if self._n:
+            fit, critic, actor, entropy = (self._sums / self._n).tolist()
+        else:
+            fit = critic = actor = entropy = None
+        self._last_fit = fit
+        self._reset_stats()
+        return {
+            "fit_loss_iter": fit,
+            "critic_loss": critic,
+            "actor_loss": actor,
+            "entropy": entropy,
+            "alpha": self.alpha,
+            "updates": self.updates,
+        }
+
+    def fit_loss(self) -> float | None:
+        """Mean J_{pi,Q} = -min_i Q_i(s, a~) over the previous iteration's actor updates."""
+        return self._last_fit
+
+    def reset_parameters(self) -> None:
+        """Fresh networks, target, temperature and optimizers (the paper's weight-reset ablation)."""
+        for m in self.actor.modules():
+            if isinstance(m, nn.Linear):
+                m.reset_parameters()
+        self.critic.reset_parameters()
+        self.critic_target.load_state_dict(self.critic.state_dict())
+        with torch.no_grad():
+            self.log_alpha.fill_(math.log(self.args.alpha_init))
+        self._make_optimizers()
+
+    def state_dict(self) -> dict:
+        return {
+            "actor": self.actor.state_dict(),
+            "critic": self.critic.state_dict(),
+            "critic_target": self.critic_target.state_dict(),
+            "log_alpha": self.log_alpha.detach().clone(),
+            "actor_opt": self.actor_opt.state_dict(),
+            "critic_opt": self.critic_opt.state_dict(),
+            "alpha_opt": self.alpha_opt.state_dict(),
+            "updates": self.updates,
+            "last_fit": self._last_fit,
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        for name in ("actor", "critic", "critic_target", "actor_opt", "critic_opt", "alpha_opt"):
+            getattr(self, name).load_state_dict(state[name])
+        with torch.no_grad():
+            self.log_alpha.copy_(state["log_alpha"])
+        self.updates, self._last_fit = int(state["updates"]), state["last_fit"]
+
+
+def main(args: Args) -> dict:
+    """Train RC-SAC; returns the run's summary (also in ``runs/<run_name>/summary.json``)."""
+    run = Session.start(args, "rc_sac", DEFAULTS, check=check_args)
+    args = run.args
+    agent = RCSAC(run.obs_dim, run.action_dim, run.low, run.high, args)
+    run.restore(agent)
+    while not run.done:
+        run.collect(agent.explore)
+        run.check_curriculum(agent)
+        weights = run.curriculum.weights()
+        for _ in range(run.updates_due()):
+            agent.update(run.sample(), weights)
+        run.end_iteration(agent, agent.end_iteration())
+    return run.finish(agent)
+
+
+if __name__ == "__main__":
+    cli(main, Args)
