@@ -5,8 +5,10 @@ from __future__ import annotations
 from typing import Any
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 from dm_control import suite
+from dm_control.rl.control import PhysicsError
 
 from rc_envs.actions import clip_unit_action
 from rc_envs.spec import RewardSpec, check_weight
@@ -107,6 +109,11 @@ class DMControlEnv(gym.Env):
         self._step_limit = int(round(self._dmc._step_limit))
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self._dmc.control_timestep())}
         self._seeded = False
+        # The lean step reproduces dm_control's legacy stepping only; anything else uses its own.
+        self._lean_physics_step = bool(getattr(self._physics, "legacy_step", False)) and hasattr(
+            self._physics, "_warnings"
+        )
+        self._rk4 = int(self._physics.model.opt.integrator) == mujoco.mjtIntegrator.mjINT_RK4.value
 
         action_spec = self._dmc.action_spec()
         if not (np.all(action_spec.minimum == -1.0) and np.all(action_spec.maximum == 1.0)):
@@ -148,13 +155,45 @@ class DMControlEnv(gym.Env):
         """Advance dm_control by one control step: the calls of ``dm_control.rl.control.Environment.step``."""
         physics, task = self._physics, self._task
         task.before_step(action, physics)
-        physics.step(self._n_sub_steps)
+        if self._lean_physics_step:
+            self._physics_step(physics)
+        else:
+            physics.step(self._n_sub_steps)
         task.after_step(physics)
         return (
             task.get_reward(physics),
             task.get_observation(physics),
             task.get_termination(physics),
         )
+
+    def _physics_step(self, physics: Any) -> None:
+        """``Physics.step(n)`` of dm_control's legacy stepping, minus its per-call Python.
+
+        The same MuJoCo calls in the same order (``mj_step2``, ``mj_step`` for the remaining
+        substeps, ``mj_step1`` so position/velocity fields stay current; RK4 models: ``mj_step``
+        then ``mj_step1``) and the same ``PhysicsError`` when MuJoCo raised a new warning, at
+        about half the cost; the fidelity tests check bit-identical episodes against ``suite.load``.
+        """
+        counts = physics._warnings  # dm_control's view of mjData.warning[:].number
+        before = counts.tolist()
+        model, data = physics.model.ptr, physics.data.ptr
+        if self._rk4:
+            mujoco.mj_step(model, data, self._n_sub_steps)
+        else:
+            mujoco.mj_step2(model, data)
+            if self._n_sub_steps > 1:
+                mujoco.mj_step(model, data, self._n_sub_steps - 1)
+        mujoco.mj_step1(model, data)
+        after = counts.tolist()
+        if after != before:
+            raised = [
+                name
+                for name, old, new in zip(
+                    mujoco.mjtWarning.__members__, before, after, strict=False
+                )
+                if new > old
+            ]
+            raise PhysicsError(f"Physics state is invalid. Warning(s) raised: {', '.join(raised)}")
 
     def step(self, action):
         if not self._seeded:

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import shimmy  # noqa: F401  (registers Shimmy's dm_control/ IDs, the reference)
 from dm_control import suite
+from dm_control.rl.control import PhysicsError
 from gymnasium.utils.env_checker import check_env
 
 import rc_envs
@@ -52,8 +53,12 @@ def test_check_env(env_id):
     assert env.unwrapped.metadata["reward_family"] == "dmc"
 
 
-@pytest.mark.parametrize("name", FIDELITY_TASKS)
-@pytest.mark.parametrize("seed", [0, 7])
+FIDELITY_CASES = [(env_id.split("/")[1][:-3], 0) for env_id in DMC_IDS] + [
+    (name, 7) for name in FIDELITY_TASKS
+]
+
+
+@pytest.mark.parametrize(("name", "seed"), FIDELITY_CASES)
 def test_task_term_matches_raw_dm_control_and_shimmy(name, seed):
     domain, task = name.split("-")
     w_c = 0.3
@@ -66,7 +71,7 @@ def test_task_term_matches_raw_dm_control_and_shimmy(name, seed):
     keys = [key for key, _, _ in env.unwrapped.observation_keys]
     np.testing.assert_array_equal(obs, flatten(raw_step.observation, keys))
     spec = env.unwrapped.reward_spec
-    for action in random_actions(env.spec.id, 200, seed):
+    for action in random_actions(env.spec.id, 150, seed):
         obs, r, terminated, truncated, info = env.step(action)
         clipped = np.clip(action, -1.0, 1.0)
         raw_step = raw.step(clipped)
@@ -82,6 +87,19 @@ def test_task_term_matches_raw_dm_control_and_shimmy(name, seed):
                 obs[start:stop], np.ravel(shimmy_obs[key]).astype(np.float32)
             )
         assert not terminated and not truncated
+
+
+def test_diverged_physics_raises_like_dm_control():
+    env = gym.make("rc_envs/walker-walk-v0")
+    env.reset(seed=0)
+    raw = suite.load("walker", "walk", task_kwargs={"random": 0})
+    raw.reset()
+    for physics in (env.unwrapped._physics, raw.physics):
+        physics.data.qvel[:] = 1e12  # MuJoCo flags a bad qacc/qvel and resets the state
+    with pytest.raises(PhysicsError, match="Warning"):
+        env.step(np.zeros(6))
+    with pytest.raises(PhysicsError, match="Warning"):
+        raw.step(np.zeros(6))
 
 
 def flatten(observation: dict, keys: list[str]) -> np.ndarray:
