@@ -128,7 +128,11 @@ class DMControlEnv(gym.Env):
             start += size
         self.observation_keys: tuple[tuple[str, int, int], ...] = tuple(layout)
         self._obs_size = start
-        self._obs_slices = tuple((key, slice(a, b)) for key, a, b in layout)
+        # A scalar key is written by index: a 0-d value through a slice costs twice as much.
+        self._obs_slices = tuple(
+            (key, a if b - a == 1 and not self._dmc.observation_spec()[key].shape else slice(a, b))
+            for key, a, b in layout
+        )
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (start,), dtype=np.float32)
         self._weights = self.reward_spec.weights()
         self._term_values = np.zeros(self.reward_spec.n_terms)
