@@ -22,6 +22,7 @@ N_SUBSTEPS = 5  # physics steps of 0.02 s per control step
 ACC_MAX = 1.5  # translational acceleration at |a_0| = 1 (m/s^2): 0 -> v_max in 1 s
 ALPHA_MAX = 3.0  # angular acceleration at |a_1| = 1 (rad/s^2)
 OMEGA_MAX = 1.5  # turn-rate limit (rad/s)
+MAX_EPISODE_STEPS = 300  # paper Sec. IV-C
 WAYPOINT_BOUND = 1.5  # robot-frame offsets / map size lie in [-sqrt(2), sqrt(2)]
 
 
@@ -90,9 +91,12 @@ class MobileRobotEnv(gym.Env):
     - Termination: the robot's centre within ``goal_radius`` of the goal (``info["outcome"] ==
       "goal"``, ``info["is_success"] = True``), or a MuJoCo contact between the robot and a wall or
       obstacle (``"collision"``; a contact on the goal step counts as collision).
-    - Truncation: after ``max_episode_steps`` (300) steps, ``"timeout"``. The env enforces the
-      limit itself so the last step reports the outcome; the registered ``max_episode_steps=300``
-      of the TimeLimit wrapper coincides with it. Otherwise ``info["outcome"]`` is ``None``.
+    - Truncation: after ``time_limit`` = 300 steps (paper Sec. IV-C), outcome ``"timeout"``. The
+      env enforces the limit itself, so the last step reports the outcome exactly. The ID is also
+      registered with ``max_episode_steps=300`` (so ``env.spec.max_episode_steps == 300``); that
+      TimeLimit wrapper coincides with the env's limit. To change the limit pass both,
+      ``gym.make(ID, time_limit=N, max_episode_steps=N)``: Gymnasium keeps ``max_episode_steps``
+      for its wrapper and never passes it to the env. Otherwise ``info["outcome"]`` is ``None``.
 
     Control step dt = 0.1 s = 5 physics steps of 0.02 s (velocity servos hold the integrated
     unicycle velocity; contact forces are not simulated since the first contact ends the episode).
@@ -113,7 +117,7 @@ class MobileRobotEnv(gym.Env):
     | ``n_waypoints``     | int         | 22      | reference waypoints in the observation         |
     | ``waypoint_spacing``| float       | 0.5     | their spacing (m, a multiple of 0.25)          |
     | ``goal_radius``     | float       | 0.5     | success radius (m)                             |
-    | ``max_episode_steps`` | int       | 300     | truncation limit                               |
+    | ``time_limit``      | int         | 300     | steps before truncation ("timeout")            |
     | ``width``, ``height`` | int       | 480     | render size (pixels)                           |
 
     ## Version History
@@ -137,7 +141,7 @@ class MobileRobotEnv(gym.Env):
         n_waypoints: int = 22,
         waypoint_spacing: float = 0.5,
         goal_radius: float = 0.5,
-        max_episode_steps: int = 300,
+        time_limit: int = MAX_EPISODE_STEPS,
         width: int = 480,
         height: int = 480,
     ) -> None:
@@ -151,7 +155,7 @@ class MobileRobotEnv(gym.Env):
             n_static=n_static, n_moving=n_moving,
         )  # fmt: skip
         self.lidar_config = LidarConfig(n_beams=n_beams, max_range=lidar_range)
-        for name, value in (("n_waypoints", n_waypoints), ("max_episode_steps", max_episode_steps),
+        for name, value in (("n_waypoints", n_waypoints), ("time_limit", time_limit),
                             ("width", width), ("height", height)):  # fmt: skip
             if not (isinstance(value, int) and value >= 1):
                 raise ValueError(f"{name} must be a positive int, got {value!r}")
@@ -160,7 +164,7 @@ class MobileRobotEnv(gym.Env):
         spacing = self.map_config.path_spacing
         self._stride = max(1, round(float(waypoint_spacing) / spacing))
         self.goal_radius = float(goal_radius)
-        self.max_episode_steps = max_episode_steps
+        self.time_limit = time_limit
         self.n_waypoints = n_waypoints
         self._width, self._height = width, height
 
@@ -260,7 +264,7 @@ class MobileRobotEnv(gym.Env):
         self._s = s_new
         r = float(self.reward_spec.term_vector(terms) @ self._weights)
         terminated = collided or reached
-        truncated = not terminated and self._steps >= self.max_episode_steps
+        truncated = not terminated and self._steps >= self.time_limit
         outcome = (
             "collision" if collided else "goal" if reached else "timeout" if truncated else None
         )

@@ -90,8 +90,8 @@ class MapConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"{name} must be a positive finite number, got {value!r}")
-        if self.size < 8.0:
-            raise ValueError(f"size={self.size} m is too small: the layouts need at least 8 m")
+        if self.size < 12.0:
+            raise ValueError(f"size={self.size} m is too small: the layouts need at least 12 m")
         inner = self.size - 2.0 * (self.wall_thickness + self.robot_radius)
         if not 0.0 <= self.min_goal_distance < inner * math.sqrt(2.0):
             raise ValueError(

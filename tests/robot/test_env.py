@@ -1,0 +1,257 @@
+"""MobileRobot-v0: the Gymnasium contract, episode ends, rewards, determinism, vector envs."""
+
+import math
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import rc_envs  # noqa: F401  (registers the IDs)
+from rc_envs.robot import maps
+from rc_envs.robot.env import MobileRobotEnv
+from rc_envs.spec import RewardSpec
+
+ID = "rc_envs/MobileRobot-v0"
+SIZE = 12.0
+T = 0.2
+WALLS = np.array([[6.0, T / 2, 6.0, T / 2], [6.0, SIZE - T / 2, 6.0, T / 2],
+                  [T / 2, 6.0, T / 2, 6.0], [SIZE - T / 2, 6.0, T / 2, 6.0]])  # fmt: skip
+
+
+def room(start, goal, yaw=0.0, **kw) -> maps.Layout:
+    return maps.custom_layout(WALLS, start, goal, size=SIZE, start_yaw=yaw, **kw)
+
+
+def make(**kw) -> gym.Env:
+    return gym.make(ID, map_size=SIZE, **kw)
+
+
+def run(env, action, limit):
+    """Repeat ``action`` until the episode ends; ``(steps, terminated, truncated, last info)``."""
+    steps = 0
+    while steps < limit:
+        _, _, term, trunc, info = env.step(action)
+        steps += 1
+        if term or trunc:
+            break
+    return steps, term, trunc, info
+
+
+def test_check_env_without_warnings():
+    env = gym.make(ID).unwrapped
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env, skip_render_check=True)
+    messages = [str(w.message) for w in caught]
+    assert not messages, messages
+
+
+def test_contract_shapes_metadata_and_spec():
+    env = gym.make(ID, w_c=0.1, base_terms="gp", render_mode="rgb_array")
+    u = env.unwrapped
+    assert u.metadata["reward_family"] == "robot"
+    assert u.metadata["render_modes"] == ["rgb_array"] and u.metadata["render_fps"] == 10
+    assert isinstance(u.reward_spec, RewardSpec)
+    assert u.reward_spec.terms == ("goal", "progress", "velocity", "action", "path")
+    assert u.reward_spec.w_c == 0.1 and u.reward_spec.report_w_c == 0.1
+    assert env.spec.max_episode_steps == 300 and u.time_limit == 300
+    obs, info = env.reset(seed=3)
+    assert obs.shape == (178,) and obs.dtype == np.float32
+    assert env.observation_space.shape == (178,)
+    assert info["map_kind"] in maps.KINDS
+    obs, r, term, trunc, info = env.step(env.action_space.sample())
+    assert set(info["reward_terms"]) == set(u.reward_spec.terms)
+    assert all(type(v) is float for v in info["reward_terms"].values())
+    assert info["outcome"] in {"goal", "collision", "timeout", None}
+    assert isinstance(info["is_success"], bool) and isinstance(r, float)
+
+
+def test_observation_size_follows_config():
+    env = make(n_beams=32, n_waypoints=10)
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == env.observation_space.shape == (2 * 32 + 4 + 2 * 10 + 2,)
+
+
+def test_observations_stay_in_bounds():
+    env = gym.make(ID)
+    space = env.observation_space
+    for seed in range(6):
+        obs, _ = env.reset(seed=seed)
+        assert space.contains(obs)
+        for _ in range(60):
+            obs, *_, term, trunc, _ = env.step(env.action_space.sample())
+            assert space.contains(obs), obs[~((obs >= space.low) & (obs <= space.high))]
+            if term or trunc:
+                break
+
+
+def test_driving_into_a_wall_is_a_collision():
+    env = make()
+    env.reset(seed=0, options={"layout": room([3.0, 6.0], [3.0, 10.0], yaw=0.0)})
+    steps, term, trunc, info = run(env, [1.0, 0.0], 200)
+    assert info["outcome"] == "collision" and not info["is_success"] and term and not trunc
+    assert info["reward_terms"]["goal"] == 0.0  # no collision penalty
+    x = env.unwrapped.pose[0]
+    assert SIZE - T - 0.25 - 0.2 < x < SIZE - T  # stopped at the east wall
+    assert steps < 100
+
+
+def test_reaching_the_goal():
+    env = make()
+    env.reset(seed=0, options={"layout": room([3.0, 6.0], [8.0, 6.0], yaw=0.0)})
+    _, term, _, info = run(env, [1.0, 0.0], 100)
+    assert term and info["outcome"] == "goal" and info["is_success"] is True
+    assert info["reward_terms"]["goal"] == 100.0
+    assert math.dist(env.unwrapped.pose[:2], [8.0, 6.0]) <= 0.5
+
+
+def test_full_speed_along_the_path_gives_progress_one():
+    env = make()
+    env.reset(seed=0, options={"layout": room([2.0, 6.0], [11.0, 6.0], yaw=0.0)})
+    for _ in range(10):  # 0 -> v_max = 1.5 m/s at 1.5 m/s^2
+        env.step([1.0, 0.0])
+    assert env.unwrapped.speed[0] == pytest.approx(1.5)
+    _, _, _, _, info = env.step([0.0, 0.0])
+    t = info["reward_terms"]
+    assert t["progress"] == pytest.approx(1.0, abs=1e-9)
+    assert t["velocity"] == pytest.approx(-1.0)
+    assert t["action"] == 1.0
+    assert t["path"] == pytest.approx(1.0, abs=1e-6)
+
+
+def test_moving_obstacles_move_and_can_collide():
+    mover = np.array([[6.0, 3.0, 6.0, 9.0, 0.4, 0.8, 0.0]])  # patrols through the robot's spot
+    env = make()
+    env.reset(seed=0, options={"layout": room([6.0, 6.5], [10.0, 10.0], movers=mover)})
+    world = env.unwrapped.world
+    mocap = world.mover_mocap_ids[0]
+    seen = [world.data.mocap_pos[mocap, :2].copy()]
+    for _ in range(60):
+        _, _, term, _, info = env.step([0.0, 0.0])
+        seen.append(world.data.mocap_pos[mocap, :2].copy())
+        if term:
+            break
+    assert info["outcome"] == "collision"
+    ys = np.array(seen)[:, 1]
+    np.testing.assert_allclose(np.diff(ys), 0.08)  # 0.8 m/s for 0.1 s, towards B
+    assert ys[-1] > 6.5 - 0.25 - 0.4 - 0.08
+
+
+def test_timeout_truncates_with_outcome():
+    env = make(time_limit=25, max_episode_steps=25)
+    env.reset(seed=0, options={"layout": room([3.0, 6.0], [9.0, 6.0])})
+    for i in range(25):
+        _, _, term, trunc, info = env.step([0.0, 0.0])
+        assert not term
+        assert trunc == (i == 24)
+        assert info["outcome"] == ("timeout" if i == 24 else None)
+
+
+def test_default_time_limit_is_300_steps():
+    env = make()
+    env.reset(seed=0, options={"layout": room([3.0, 6.0], [9.0, 6.0])})
+    steps, term, trunc, info = run(env, [0.0, 0.0], 400)
+    assert steps == 300 and trunc and not term and info["outcome"] == "timeout"
+
+
+def rollout(env, seed, n=120, actions_seed=0):
+    rng = np.random.default_rng(actions_seed)
+    obs, _ = env.reset(seed=seed)
+    out = [obs]
+    for _ in range(n):
+        obs, r, term, trunc, info = env.step(rng.uniform(-1, 1, 2))
+        out.append((obs, r, term, trunc, info["reward_terms"], info["outcome"]))
+        if term or trunc:
+            obs, _ = env.reset()
+            out.append(obs)
+    return out
+
+
+def test_same_seed_same_actions_same_trajectory():
+    a, b = rollout(gym.make(ID), 11), rollout(gym.make(ID), 11)
+    assert len(a) == len(b)
+    for x, y in zip(a, b, strict=True):
+        if isinstance(x, np.ndarray):
+            np.testing.assert_array_equal(x, y)
+        else:
+            np.testing.assert_array_equal(x[0], y[0])
+            assert x[1:] == y[1:]
+    c = rollout(gym.make(ID), 12)
+    assert not np.array_equal(a[0], c[0])
+
+
+@pytest.mark.parametrize("base_terms", ["gp", "gpv", "gpa", "gpx", "full"])
+def test_reward_is_exactly_terms_at_weights(base_terms):
+    env = gym.make(ID, w_c=0.37, base_terms=base_terms)
+    spec = env.unwrapped.reward_spec
+    assert set(spec.base) >= {"goal", "progress"}
+    rng = np.random.default_rng(1)
+    env.reset(seed=5)
+    for _ in range(400):
+        _, r, term, trunc, info = env.step(rng.uniform(-1.2, 1.2, 2))
+        assert r == spec.term_vector(info["reward_terms"]) @ spec.weights(0.37)
+        if term or trunc:
+            env.reset()
+    # Moving terms into the base group keeps their weights: at w_c = 1 the reward is unchanged.
+    a, b = gym.make(ID, w_c=1.0, base_terms=base_terms), gym.make(ID, w_c=1.0)
+    a.reset(seed=5)
+    b.reset(seed=5)
+    for _ in range(50):
+        act = rng.uniform(-1, 1, 2)
+        ra, rb = a.step(act)[1], b.step(act)[1]
+        assert ra == rb
+
+
+def test_bad_input_fails_loudly():
+    env = gym.make(ID)
+    env.reset(seed=0)
+    for bad in ([np.nan, 0.0], [0.0, np.inf], [0.0], [[0.0, 0.0]]):
+        with pytest.raises(ValueError):
+            env.step(np.array(bad))
+    with pytest.raises(ValueError, match="gpz"):
+        gym.make(ID, base_terms="gpz")
+    with pytest.raises(ValueError, match="w_c"):
+        gym.make(ID, w_c=-1.0)
+    with pytest.raises(TypeError):
+        gym.make(ID, colour="red")
+    with pytest.raises(RuntimeError, match="reset"):
+        MobileRobotEnv().step(np.zeros(2))
+
+
+def test_out_of_range_actions_are_clipped():
+    a, b = gym.make(ID), gym.make(ID)
+    a.reset(seed=2)
+    b.reset(seed=2)
+    for _ in range(5):
+        oa, ra, *_ = a.step([5.0, -3.0])
+        ob, rb, *_ = b.step([1.0, -1.0])
+        np.testing.assert_array_equal(oa, ob)
+        assert ra == rb
+
+
+def test_sync_vector_env_carries_term_arrays():
+    envs = gym.make_vec(ID, num_envs=2, vectorization_mode="sync")
+    obs, _ = envs.reset(seed=0)
+    assert obs.shape == (2, 178)
+    obs, r, term, trunc, info = envs.step(np.zeros((2, 2), dtype=np.float32))
+    assert r.shape == (2,)
+    for name in ("goal", "progress", "velocity", "action", "path"):
+        values = info["reward_terms"][name]
+        assert values.shape == (2,) and values.dtype == np.float64
+    spec = envs.unwrapped.get_attr("reward_spec")[0] if hasattr(envs, "unwrapped") else None
+    if spec is not None:
+        np.testing.assert_array_equal(r, spec.term_matrix(info["reward_terms"]) @ spec.weights())
+    envs.close()
+
+
+def test_render_returns_rgb_frames():
+    env = gym.make(ID, render_mode="rgb_array", width=96, height=80)
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (80, 96, 3) and frame.dtype == np.uint8
+    assert frame.std() > 0  # not a blank image
+    env.step([1.0, 0.0])
+    assert env.render().shape == (80, 96, 3)
+    env.close()
