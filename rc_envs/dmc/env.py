@@ -121,18 +121,16 @@ class DMControlEnv(gym.Env):
         self._action_shape = action_spec.shape
         self._action_dim = int(np.prod(action_spec.shape))
         self.action_space = gym.spaces.Box(-1.0, 1.0, action_spec.shape, dtype=np.float32)
-        layout, start = [], 0
+        layout, where, start = [], [], 0
         for key, array_spec in self._dmc.observation_spec().items():
             size = int(np.prod(array_spec.shape))
             layout.append((key, start, start + size))
+            # A scalar key is written by index: a 0-d value through a slice costs twice as much.
+            where.append((key, start if array_spec.shape == () else slice(start, start + size)))
             start += size
         self.observation_keys: tuple[tuple[str, int, int], ...] = tuple(layout)
         self._obs_size = start
-        # A scalar key is written by index: a 0-d value through a slice costs twice as much.
-        self._obs_slices = tuple(
-            (key, a if b - a == 1 and not self._dmc.observation_spec()[key].shape else slice(a, b))
-            for key, a, b in layout
-        )
+        self._obs_slices = tuple(where)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (start,), dtype=np.float32)
         self._weights = self.reward_spec.weights()
         self._term_values = np.zeros(self.reward_spec.n_terms)
