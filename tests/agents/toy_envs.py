@@ -1,13 +1,18 @@
 """Small envs with a RewardSpec for the agent tests; ``gym.make("tests.agents.toy_envs:<ID>")``.
 
-They carry no ``reward_family``, so the agents' per-family defaults are not used for them.
+- ``PendulumTerms-v0``: Pendulum-v1 with terms task/action, no ``reward_family`` (so no per-family
+  defaults), truncation only.
+- ``ReachGoal-v0``: a 1-D point driven to a random goal with robot-like terms (goal, progress,
+  action), true termination at the goal, ``info["outcome"]`` / ``info["is_success"]``; the kwarg
+  ``family`` sets ``metadata["reward_family"]`` (e.g. "robot" to exercise the robot defaults).
 """
 
 from __future__ import annotations
 
 import gymnasium as gym
+import numpy as np
 
-from rc_envs import ActionPenalty
+from rc_envs import ActionPenalty, RewardSpec
 
 
 def pendulum_terms(w_c: float = 1.0, max_episode_steps: int = 200) -> gym.Env:
@@ -15,5 +20,61 @@ def pendulum_terms(w_c: float = 1.0, max_episode_steps: int = 200) -> gym.Env:
     return ActionPenalty(gym.make("Pendulum-v1", max_episode_steps=max_episode_steps), w_c=w_c)
 
 
-if "PendulumTerms-v0" not in gym.registry:
-    gym.register(id="PendulumTerms-v0", entry_point=pendulum_terms)
+class ReachGoal(gym.Env):
+    """Drive a point on [-1, 1] to a goal; reward ``goal + 0.25 progress + w_c action``."""
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, w_c: float = 0.1, family: str | None = None, max_steps: int = 40):
+        self.metadata = {**self.metadata, "reward_family": family} if family else self.metadata
+        self.reward_spec = RewardSpec(
+            terms=("goal", "progress", "action"),
+            base={"goal": 1.0, "progress": 0.25},
+            constraint={"action": 1.0},
+            w_c=w_c,
+            report_w_c=0.1,
+        )
+        self.observation_space = gym.spaces.Box(-2.0, 2.0, (2,), np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
+        self._max_steps = max_steps
+
+    def _obs(self) -> np.ndarray:
+        return np.array([self._pos, self._goal], dtype=np.float32)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self._pos = float(self.np_random.uniform(-1, 1))
+        self._goal = float(self.np_random.uniform(-1, 1))
+        self._t = 0
+        return self._obs(), {}
+
+    def step(self, action):
+        a = float(np.clip(np.asarray(action, dtype=np.float64).reshape(-1)[0], -1, 1))
+        before = abs(self._goal - self._pos)
+        self._pos = float(np.clip(self._pos + 0.1 * a + self.np_random.normal(0, 0.01), -1, 1))
+        after = abs(self._goal - self._pos)
+        self._t += 1
+        reached = after < 0.05
+        terms = {
+            "goal": 100.0 if reached else 0.0,
+            "progress": (before - after) / 0.1,
+            "action": 1.0 - abs(a),
+        }
+        truncated = not reached and self._t >= self._max_steps
+        outcome = "goal" if reached else ("timeout" if truncated else None)
+        info = {"reward_terms": terms, "outcome": outcome, "is_success": reached}
+        reward = float(self.reward_spec.term_vector(terms) @ self.reward_spec.weights())
+        return self._obs(), reward, reached, truncated, info
+
+
+for _id, _entry, _kwargs in (
+    ("PendulumTerms-v0", pendulum_terms, {}),
+    ("ReachGoal-v0", ReachGoal, {}),
+    ("ReachGoalRobot-v0", ReachGoal, {"family": "robot"}),
+):
+    if _id not in gym.registry:
+        gym.register(id=_id, entry_point=_entry, kwargs=_kwargs)
+
+PENDULUM = "tests.agents.toy_envs:PendulumTerms-v0"
+REACH = "tests.agents.toy_envs:ReachGoal-v0"
+REACH_ROBOT = "tests.agents.toy_envs:ReachGoalRobot-v0"

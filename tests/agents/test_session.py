@@ -1,0 +1,264 @@
+"""Runs in-process: exact resume, reset ablations, per-family defaults, bad flags, run files."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import pytest
+import torch
+
+from rc_agents import rc_sac, rc_td3
+from rc_agents.config import ConfigError
+from rc_agents.envs import EnvError
+from rc_agents.runlog import WALL_CLOCK_KEYS, read_metrics
+from rc_agents.session import Session
+from tests.agents.toy_envs import PENDULUM, REACH, REACH_ROBOT
+
+ALGOS = {"td3": rc_td3, "sac": rc_sac}
+
+
+def tiny(module, tmp_path, **kw):
+    """Args of a run of six 150-step iterations (not a multiple of the 200-step episodes)."""
+    base = dict(
+        env_id=PENDULUM,
+        total_timesteps=900,
+        steps_per_iter=150,
+        learning_starts=150,
+        batch_size=32,
+        curriculum="auto",
+        switch_threshold=1e9,  # every check is below: switches after `patience` checks
+        switch_patience=3,
+        eval_every=2,
+        eval_episodes=1,
+        checkpoint_every=0,
+        runs_dir=str(tmp_path),
+        progress=False,
+        seed=3,
+    )
+    return module.Args(**{**base, **kw})
+
+
+def deterministic(records):
+    return [{k: v for k, v in r.items() if k not in WALL_CLOCK_KEYS} for r in records]
+
+
+class Crash(Exception):
+    pass
+
+
+@pytest.mark.parametrize("algo", ["td3", "sac"])
+def test_checkpoint_then_resume_equals_an_uninterrupted_run(algo, tmp_path, monkeypatch):
+    module = ALGOS[algo]
+    module.main(tiny(module, tmp_path, run_name="full", checkpoint_every=3))
+    full = read_metrics(tmp_path / "full")
+    assert any(r["kind"] == "switch" for r in full)  # the curriculum state matters after resume
+    assert any(r["kind"] == "eval" for r in full)
+
+    # Crash after iteration 5: the checkpoint is from iteration 3 (mid-episode: 450 = 2.25 x 200),
+    # so iterations 4-5 were logged but must be dropped and redone on resume.
+    original = Session.end_iteration
+
+    def crashing(self, agent, metrics):
+        original(self, agent, metrics)
+        if self.iteration == 5:
+            raise Crash
+
+    monkeypatch.setattr(Session, "end_iteration", crashing)
+    with pytest.raises(Crash):
+        module.main(tiny(module, tmp_path, run_name="part", checkpoint_every=3))
+    partial = read_metrics(tmp_path / "part")
+    assert deterministic(partial) == deterministic(full[: len(partial)])  # same seed, same metrics
+    monkeypatch.setattr(Session, "end_iteration", original)
+
+    module.main(module.Args(resume=str(tmp_path / "part")))
+    resumed = read_metrics(tmp_path / "part")
+    assert deterministic(resumed) == deterministic(full)
+    a = torch.load(tmp_path / "full" / "checkpoint.pt", weights_only=True)
+    b = torch.load(tmp_path / "part" / "checkpoint.pt", weights_only=True)
+    for name, tensor in a["agent"]["actor"].items():
+        assert torch.equal(tensor, b["agent"]["actor"][name]), name
+    assert torch.equal(a["buffer"]["obs"], b["buffer"]["obs"])
+    summary_a = json.loads((tmp_path / "full" / "summary.json").read_text())
+    summary_b = json.loads((tmp_path / "part" / "summary.json").read_text())
+    assert summary_a["return_report_last"] == summary_b["return_report_last"]
+    assert summary_a["switch_step"] == summary_b["switch_step"] == 600
+
+
+def run_to_switch(module, tmp_path, reset: str):
+    """A session stepped to just before a static switch at step 450, and its agent."""
+    args = tiny(
+        module,
+        tmp_path,
+        curriculum="static",
+        switch_step=450,
+        switch_threshold=None,
+        reset_on_switch=reset,
+        run_name=f"reset-{reset}",
+    )
+    run = Session.start(
+        args, module.__name__.rsplit(".", 1)[-1], module.DEFAULTS, module.check_args
+    )
+    agent_cls = module.RCTD3 if module is rc_td3 else module.RCSAC
+    agent = agent_cls(run.obs_dim, run.action_dim, run.low, run.high, run.args)
+    run.restore(agent)
+    explore = (lambda o: agent.explore(o, 0.1, run.rng)) if module is rc_td3 else agent.explore
+    for _ in range(2):
+        run.collect(explore)
+        run.check_curriculum(agent)
+        for _ in range(run.updates_due()):
+            agent.update(run.sample(), run.curriculum.weights())
+        run.end_iteration(agent, agent.end_iteration())
+    run.collect(explore)
+    return run, agent
+
+
+def snapshot(agent):
+    return {k: v.clone() for k, v in agent.actor.state_dict().items()} | {
+        "c." + k: v.clone() for k, v in agent.critic.state_dict().items()
+    }
+
+
+@pytest.mark.parametrize("algo", ["td3", "sac"])
+def test_reset_weights_on_switch_resets_networks_and_optimizers_only(algo, tmp_path):
+    module = ALGOS[algo]
+    run, agent = run_to_switch(module, tmp_path, "weights")
+    before, n_buffer = snapshot(agent), len(run.buffer)
+    assert agent.critic_opt.state  # trained
+    assert run.check_curriculum(agent)
+    after = snapshot(agent)
+    assert all(not torch.equal(before[k], after[k]) for k in before if "weight" in k)
+    assert not agent.critic_opt.state and not agent.actor_opt.state  # fresh optimizers
+    for k, v in agent.critic_target.state_dict().items():
+        assert torch.equal(v, agent.critic.state_dict()[k])
+    if algo == "sac":
+        assert agent.alpha == pytest.approx(1.0)
+    assert len(run.buffer) == n_buffer == 450  # the buffer is kept
+
+
+@pytest.mark.parametrize("algo", ["td3", "sac"])
+def test_reset_buffer_on_switch_empties_the_buffer_only(algo, tmp_path):
+    module = ALGOS[algo]
+    run, agent = run_to_switch(module, tmp_path, "buffer")
+    before = snapshot(agent)
+    assert run.check_curriculum(agent)
+    assert len(run.buffer) == 0 and run.updates_due() == 0
+    assert all(torch.equal(v, snapshot(agent)[k]) for k, v in before.items())
+    run.collect(agent.act)  # collection continues into the emptied buffer
+    assert len(run.buffer) > 0
+
+
+def test_per_family_defaults_are_resolved_and_written_to_config(tmp_path):
+    dmc = dict(env_id="rc_envs/cartpole-swingup-v0", total_timesteps=1, learning_starts=1)
+    cases = [
+        (rc_td3, dmc, {"gamma": 0.999, "switch_threshold": -50.0, "exploration_noise_start": None}),
+        (rc_sac, dmc, {"gamma": 0.99, "switch_threshold": -50.0}),
+        (
+            rc_td3,
+            {"env_id": REACH_ROBOT},
+            {"gamma": 0.99, "switch_threshold": -6.0, "exploration_noise_start": 0.9},
+        ),
+        (rc_sac, {"env_id": REACH_ROBOT}, {"gamma": 0.99, "switch_threshold": -20.0}),
+        (
+            rc_td3,
+            {"env_id": REACH_ROBOT, "gamma": 0.5, "switch_threshold": -1.0},
+            {"gamma": 0.5, "switch_threshold": -1.0},
+        ),  # flags win over family defaults
+    ]
+    for i, (module, kw, expected) in enumerate(cases):
+        kw = {**kw, "switch_threshold": kw.get("switch_threshold")}
+        args = tiny(module, tmp_path, run_name=f"cfg{i}", **kw)
+        run = Session.start(args, "x", module.DEFAULTS, module.check_args)
+        for key, value in expected.items():
+            assert getattr(run.args, key) == value, (i, key)
+        run.open()
+        config = json.loads((tmp_path / f"cfg{i}" / "config.json").read_text())
+        assert {k: config[k] for k in expected} == expected
+        run.bar.close()
+        run.logger.close()
+        run.env.close()
+
+
+def test_robot_family_anneals_td3_exploration_noise(tmp_path):
+    rc_td3.main(
+        tiny(
+            rc_td3,
+            tmp_path,
+            env_id=REACH_ROBOT,
+            switch_threshold=None,
+            total_timesteps=1200,
+            steps_per_iter=300,
+            run_name="anneal",
+            eval_every=0,
+        )
+    )
+    noise = [r["exploration_noise"] for r in read_metrics(tmp_path / "anneal", "iteration")]
+    assert noise == pytest.approx(
+        [0.9 - 0.8 * s / 600 if s < 600 else 0.1 for s in (300, 600, 900, 1200)]
+    )
+    episodes = read_metrics(tmp_path / "anneal", "episode")
+    assert {"outcome", "is_success", "term/goal", "term/progress", "term/action"} <= set(
+        episodes[0]
+    )
+
+
+@pytest.mark.parametrize(
+    "kw, error, match",
+    [
+        ({"env_id": "rc_envs/no-such-task-v0"}, EnvError, "cannot make env"),
+        ({"env_id": "Pendulum-v1"}, EnvError, "no RewardSpec"),
+        ({"total_timesteps": -5}, ConfigError, "--total-timesteps must be positive"),
+        ({"steps_per_iter": 0}, ConfigError, "--steps-per-iter"),
+        ({"gamma": 1.5}, ConfigError, "--gamma"),
+        ({"curriculum": "static", "switch_threshold": None}, ConfigError, "--switch-step"),
+        ({"switch_threshold": None}, ConfigError, "--switch-threshold"),  # no family default
+        ({"curriculum": "off", "reset_on_switch": "weights"}, ConfigError, "--reset-on-switch"),
+        ({"w_c": -1.0}, ConfigError, "--w-c"),
+        ({"policy_delay": 0}, ConfigError, "--policy-delay"),
+    ],
+)
+def test_bad_flags_fail_before_any_work(kw, error, match, tmp_path):
+    with pytest.raises(error, match=match):
+        rc_td3.main(tiny(rc_td3, tmp_path, run_name="bad", **kw))
+    assert not (tmp_path / "bad").exists()
+
+
+def test_resume_rejects_other_flags_and_missing_checkpoints(tmp_path):
+    with pytest.raises(ConfigError, match="no checkpoint"):
+        rc_td3.main(rc_td3.Args(resume=str(tmp_path / "nothing")))
+    with pytest.raises(ConfigError, match="drop --seed"):
+        rc_td3.main(rc_td3.Args(resume=str(tmp_path / "nothing"), seed=7))
+    rc_td3.main(tiny(rc_td3, tmp_path, run_name="done", total_timesteps=300))
+    with pytest.raises(ConfigError, match="rc_td3, not rc_sac"):
+        rc_sac.main(rc_sac.Args(resume=str(tmp_path / "done")))
+    with pytest.raises(ConfigError, match="already holds a run"):
+        rc_td3.main(tiny(rc_td3, tmp_path, run_name="done", total_timesteps=300))
+    shutil.rmtree(tmp_path / "done")
+
+
+def test_run_directory_contents_and_summary(tmp_path):
+    summary = rc_sac.main(
+        tiny(
+            rc_sac,
+            tmp_path,
+            env_id=REACH,
+            run_name="files",
+            total_timesteps=900,
+            summary_window=600,
+        )
+    )
+    run_dir = tmp_path / "files"
+    names = {p.name for p in run_dir.iterdir()}
+    assert {"config.json", "metrics.jsonl", "checkpoint.pt", "summary.json"} <= names
+    assert any(n.startswith("events.out.tfevents") for n in names)
+    episodes = read_metrics(run_dir, "episode")
+    last = [e["return_report"] for e in episodes if e["step"] > 300]
+    assert summary["return_report_last"] == pytest.approx(sum(last) / len(last))
+    assert summary["episodes_in_window"] == len(last)
+    for e in episodes:  # every term logged every episode; returns are the weighted term sums
+        assert e["return_base"] == pytest.approx(e["term/goal"] + 0.25 * e["term/progress"])
+        assert e["return_report"] == pytest.approx(e["return_base"] + 0.1 * e["term/action"])
+    iterations = read_metrics(run_dir, "iteration")
+    assert {"phase", "fit_loss", "below", "switch_step", "critic_loss", "alpha", "sps"} <= set(
+        iterations[-1]
+    )
