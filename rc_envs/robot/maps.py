@@ -305,18 +305,36 @@ def _start_goal(
         raise _Failure("no free space for start and goal")
     # Bias goals to straight-line distances that usually give paths under max_path_length.
     far = max(config.min_goal_distance + 1.0, 0.6 * config.max_path_length)
+    res, shape = config.resolution, blocked.shape
     for _ in range(20):
-        start = _jitter(rng, free[int(rng.integers(len(free)))], config.resolution)
+        start = _jitter(rng, free[int(rng.integers(len(free)))], res)
         dist = np.hypot(*(free - start).T)
         ok = np.flatnonzero((dist >= config.min_goal_distance + 0.5) & (dist <= far))
         if len(ok) == 0:
             continue
-        goal = _jitter(rng, free[ok[int(rng.integers(len(ok)))]], config.resolution)
-        path = planner.plan_path(blocked, config.resolution, start, goal, config.path_spacing,
-                                 CORNER_CUT)  # fmt: skip
-        if path is None or len(path) < 2:
+        goal = _jitter(rng, free[ok[int(rng.integers(len(ok)))]], res)
+        cells = planner.astar(blocked, planner.to_cell(start, res, shape),
+                              planner.to_cell(goal, res, shape))  # fmt: skip
+        if cells is None:
             continue
-        if float(np.hypot(*np.diff(path, axis=0).T).sum()) <= config.max_path_length:
+        pts = planner.cell_points(cells, res)
+        pts[0], pts[-1] = start, goal
+        s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])
+        if s[-1] > config.max_path_length:
+            # Too long: move the goal back along the path. A prefix of a shortest path is a
+            # shortest path, so no new search is needed.
+            fits = np.flatnonzero((s <= config.max_path_length)
+                                  & (np.hypot(*(pts - start).T) >= config.min_goal_distance))  # fmt: skip
+            if len(fits) == 0:
+                continue
+            k = int(fits[-1])
+            goal = _jitter(rng, (np.asarray(cells[k][::-1], dtype=np.float64) + 0.5) * res, res)
+            pts = pts[: k + 1].copy()
+            pts[-1] = goal
+            if math.dist(start, goal) < config.min_goal_distance:
+                continue
+        path = planner.smooth(blocked, res, pts, config.path_spacing, CORNER_CUT)
+        if len(path) >= 2:
             return start, goal, path
     raise _Failure(
         f"no start/goal pair at least {config.min_goal_distance} m apart joined by a path of at "
@@ -353,7 +371,8 @@ def _place_static(
         return _empty(4), _empty(3)
     r, res = config.robot_radius, config.resolution
     length = float(np.hypot(*np.diff(path, axis=0).T).sum())
-    spots = centers[wall_clear > 1.0]  # room for an obstacle of bounding radius <= 0.71 m
+    # Room for an obstacle of bounding radius <= 0.71 m and a way around it (see below).
+    spots = centers[wall_clear > 0.75 + 2.0 * (r + SOLVE_MARGIN)]
     if len(spots) == 0:
         raise _Failure("no free space for static obstacles")
     for _ in range(10):
@@ -375,7 +394,9 @@ def _place_static(
                 if (
                     math.dist(p, start) < extent + r + 0.6
                     or math.dist(p, goal) < extent + r + 0.6
-                    or planner.rect_distance(p, walls).min() < extent + 0.05
+                    # A robot-wide way around it on every side, so no single obstacle plugs a
+                    # door or corridor (pairs still can: the A* check below catches those).
+                    or planner.rect_distance(p, walls).min() < extent + 2.0 * (r + SOLVE_MARGIN)
                     or any(math.dist(p, q[:2]) < extent + q[2] + 0.1 for q in placed)
                 ):
                     continue
@@ -392,7 +413,9 @@ def _place_static(
         # Solvable with the robot's radius plus SOLVE_MARGIN as clearance (gaps of at least
         # 2 (r + margin)), and without a long detour: the temporary obstacles should make the robot
         # leave the path locally, not send it through another part of the map.
-        blocked = planner.clearance(centers, np.concatenate([walls, b]), c) <= r + SOLVE_MARGIN
+        blocked = (wall_clear <= r + SOLVE_MARGIN) | (
+            planner.clearance(centers, b, c) <= r + SOLVE_MARGIN
+        )
         shape = blocked.shape
         cells = planner.astar(blocked, planner.to_cell(start, res, shape),
                               planner.to_cell(goal, res, shape))  # fmt: skip

@@ -190,12 +190,14 @@ def reachable(blocked: np.ndarray, start: tuple[int, int], goal: tuple[int, int]
 
 
 def line_free(blocked: np.ndarray, res: float, a: np.ndarray, b: np.ndarray) -> bool:
-    """Whether the segment ``a``-``b`` (world coordinates) crosses only free cells."""
+    """Whether the segment ``a``-``b`` (world coordinates inside the grid) crosses only free cells."""
     n = max(int(math.ceil(math.dist(a, b) / (0.25 * res))), 1)
-    t = np.linspace(0.0, 1.0, n + 1)[:, None]
-    pts = a + t * (b - a)
-    j = np.clip((pts[:, 0] // res).astype(np.intp), 0, blocked.shape[1] - 1)
-    i = np.clip((pts[:, 1] // res).astype(np.intp), 0, blocked.shape[0] - 1)
+    t = np.arange(n + 1) * (1.0 / n)
+    j = ((a[0] + t * (b[0] - a[0])) * (1.0 / res)).astype(np.intp)
+    i = ((a[1] + t * (b[1] - a[1])) * (1.0 / res)).astype(np.intp)
+    h, w = blocked.shape
+    np.minimum(j, w - 1, out=j)
+    np.minimum(i, h - 1, out=i)
     return not blocked[i, j].any()
 
 
@@ -267,8 +269,20 @@ def plan_path(
     cells = astar(blocked, to_cell(start, res, blocked.shape), to_cell(goal, res, blocked.shape))
     if cells is None:
         return None
-    pts = (np.asarray(cells, dtype=np.float64)[:, ::-1] + 0.5) * res
+    pts = cell_points(cells, res)
     pts[0], pts[-1] = start, goal
-    pts = shortcut(blocked, res, pts)
+    return smooth(blocked, res, pts, spacing, corner_cut)
+
+
+def cell_points(cells: list[tuple[int, int]], res: float) -> np.ndarray:
+    """World coordinates ``(k, 2)`` of the centres of grid cells ``(row, col)``."""
+    return (np.asarray(cells, dtype=np.float64)[:, ::-1] + 0.5) * res
+
+
+def smooth(
+    blocked: np.ndarray, res: float, points: np.ndarray, spacing: float, corner_cut: float
+) -> np.ndarray:
+    """Line-of-sight shortcuts, rounded corners and even resampling of a free polyline."""
+    pts = shortcut(blocked, res, points)
     pts = round_corners(pts, corner_cut)
     return resample(pts, spacing)
