@@ -28,11 +28,11 @@ class PurePursuit:
     nearer). For the bearing of the target and each beam direction it measures how far a corridor
     ``2 half_width`` wide is free of lidar points; if the bearing is blocked within
     ``clear_distance``, it heads for the free beam direction closest to it instead (a detour in the
-    spirit of vector field histograms). It follows
-    the pure-pursuit arc ``2 sin(h) / lookahead`` towards an unobstructed target and turns with
-    ``turn_gain * h`` towards a detour heading ``h``; it slows from ``v_ref`` to ``v_min`` as the
-    free range (along ``h`` and straight ahead) closes from ``slow_distance`` to ``stop_distance``. Accelerations are proportional to the speed/turn-rate errors, saturated to
-    [-1, 1].
+    spirit of vector field histograms). It follows the pure-pursuit arc ``2 sin(h) / lookahead``
+    towards an unobstructed target and turns with ``turn_gain * h`` towards a detour heading
+    ``h``; it slows from ``v_ref`` to ``v_min`` as the free range (along ``h`` and straight ahead)
+    closes from ``slow_distance`` to ``stop_distance``. Accelerations are proportional to the
+    speed/turn-rate errors, saturated to [-1, 1].
     """
 
     map_size: float = 16.0
@@ -53,9 +53,13 @@ class PurePursuit:
     def for_env(cls, env: gym.Env, **overrides: float) -> PurePursuit:
         """A controller matching ``env``'s observation layout (``overrides`` tune the gains)."""
         u = env.unwrapped
-        return cls(map_size=u.map_config.size, n_beams=u.lidar_config.n_beams,
-                   n_waypoints=u.n_waypoints, lidar_range=u.lidar_config.max_range,
-                   **overrides)  # fmt: skip
+        return cls(
+            map_size=u.map_config.size,
+            n_beams=u.lidar_config.n_beams,
+            n_waypoints=u.n_waypoints,
+            lidar_range=u.lidar_config.max_range,
+            **overrides,
+        )
 
     def __post_init__(self) -> None:
         angles = 2.0 * np.pi * np.arange(self.n_beams) / self.n_beams

@@ -33,10 +33,11 @@ class MobileRobotEnv(gym.Env):
     "Curriculum Reinforcement Learning for Complex Reward Functions" (Freitag et al.), Sec. IV-B.
     Each reset draws a 16 m x 16 m map of one of four kinds (``rooms`` and ``hall`` with moving
     obstacles, ``corridor`` and ``warehouse`` with static ones only; paper Fig. "maps"): permanent
-    walls, corridors, pillars or shelves, plus temporary static boxes/cylinders (about half of them
-    on the reference path) and cylinders that patrol across it. The reference path is planned with
-    A* over the permanent obstacles only, so the robot must leave it to pass temporary ones. The world
-    is a MuJoCo model built with ``mujoco.MjSpec``; the robot senses with a 64-beam lidar.
+    walls, corridors, pillars or shelves, plus temporary static boxes/cylinders (a fifth to a third
+    of them block the reference path) and cylinders that patrol across it. The reference path is
+    planned with A* over the permanent obstacles only, so the robot must leave it to pass temporary
+    ones. The world is a MuJoCo model built with ``mujoco.MjSpec``; the robot senses with a 64-beam
+    lidar.
 
     ## Action Space
     ``Box(-1, 1, (2,), float32)``: accelerations. Speed and turn rate are integrated and limited.
@@ -50,15 +51,18 @@ class MobileRobotEnv(gym.Env):
     ## Observation Space
     ``Box(float32)`` of ``2 B + 4 + 2 W + 2`` values (178 for B = 64 beams, W = 22 waypoints):
 
-    | indices (default)   | content                                                        | range   |
-    |---------------------|----------------------------------------------------------------|---------|
-    | ``[0, B)`` 0-63     | lidar now: distance / max_range, beam 0 ahead, counter-clockwise | [0, 1]  |
-    | ``[B, 2B)`` 64-127  | lidar one step earlier (equal to "now" after reset)             | [0, 1]  |
-    | 128-129             | position (x, y) relative to the map centre / (size / 2)         | [-1, 1] |
-    | 130                 | speed v / v_max                                                 | [0, 1]  |
-    | 131                 | turn rate w / w_max                                             | [-1, 1] |
-    | 132-175             | next W path waypoints (x0, y0, x1, y1, ...) in the robot frame / size, spaced ``waypoint_spacing``, the last repeated past the path end | [-1.5, 1.5] |
-    | 176-177             | goal (x, y) in the robot frame / size                          | [-1.5, 1.5] |
+    | indices       | content                                                 | range       |
+    |---------------|---------------------------------------------------------|-------------|
+    | 0-63 (B)      | lidar now: distance / max_range, beam 0 ahead, CCW      | [0, 1]      |
+    | 64-127 (B)    | lidar one step earlier (equal to "now" after reset)     | [0, 1]      |
+    | 128-129       | position (x, y) relative to the map centre / (size / 2) | [-1, 1]     |
+    | 130           | speed v / v_max                                         | [0, 1]      |
+    | 131           | turn rate w / w_max                                     | [-1, 1]     |
+    | 132-175 (2 W) | next W waypoints (x0, y0, x1, ...), robot frame / size  | [-1.5, 1.5] |
+    | 176-177       | goal (x, y) in the robot frame / size                   | [-1.5, 1.5] |
+
+    Waypoints are spaced ``waypoint_spacing`` along the reference path, starting at the vertex after
+    the robot's projection on it; past the path's end the last point repeats.
 
     ## Rewards
     ``r = r_b + w_c r_c = r_g + 0.25 r_p + w_c (r_v + r_a + r_x)`` (paper Eq. "true_reward"),
@@ -151,12 +155,19 @@ class MobileRobotEnv(gym.Env):
         self._weights = self.reward_spec.weights()
         self.render_mode = render_mode
         self.map_config = maps.MapConfig(
-            size=map_size, kinds=map_kinds, min_goal_distance=min_goal_distance,
-            n_static=n_static, n_moving=n_moving,
-        )  # fmt: skip
+            size=map_size,
+            kinds=map_kinds,
+            min_goal_distance=min_goal_distance,
+            n_static=n_static,
+            n_moving=n_moving,
+        )
         self.lidar_config = LidarConfig(n_beams=n_beams, max_range=lidar_range)
-        for name, value in (("n_waypoints", n_waypoints), ("time_limit", time_limit),
-                            ("width", width), ("height", height)):  # fmt: skip
+        for name, value in (
+            ("n_waypoints", n_waypoints),
+            ("time_limit", time_limit),
+            ("width", width),
+            ("height", height),
+        ):
             if not (isinstance(value, int) and value >= 1):
                 raise ValueError(f"{name} must be a positive int, got {value!r}")
         if not (math.isfinite(goal_radius) and goal_radius > 0.0):
@@ -278,8 +289,12 @@ class MobileRobotEnv(gym.Env):
         o[b : 2 * b] = prev
         half = 0.5 * size
         i = self._i_pos
-        o[i : i + 4] = ((x - half) / half, (y - half) / half, self._v / rewards.V_MAX,
-                        self._w / OMEGA_MAX)  # fmt: skip
+        o[i : i + 4] = (
+            (x - half) / half,
+            (y - half) / half,
+            self._v / rewards.V_MAX,
+            self._w / OMEGA_MAX,
+        )
         k = self.path.segment + 1
         wp = self._waypoints[k : k + self.n_waypoints * self._stride : self._stride]
         c, s = math.cos(yaw) / size, math.sin(yaw) / size
@@ -320,8 +335,13 @@ class MobileRobotEnv(gym.Env):
             end = (x + d[k] * math.cos(ang[k]), y + d[k] * math.sin(ang[k]), ROBOT_Z)
             _add_line(scn, (x, y, ROBOT_Z), end, 0.015, (1.0, 0.8, 0.0, 0.6))
         g = self.layout.goal
-        _add_geom(scn, mujoco.mjtGeom.mjGEOM_CYLINDER, (self.goal_radius, 0.01, 0.0),
-                  (g[0], g[1], z), (0.1, 0.8, 0.2, 0.5))  # fmt: skip
+        _add_geom(
+            scn,
+            mujoco.mjtGeom.mjGEOM_CYLINDER,
+            (self.goal_radius, 0.01, 0.0),
+            (g[0], g[1], z),
+            (0.1, 0.8, 0.2, 0.5),
+        )
         return r.render()
 
     def close(self) -> None:
@@ -334,9 +354,14 @@ def _add_geom(scn: mujoco.MjvScene, gtype: int, size, pos, rgba) -> mujoco.MjvGe
     if scn.ngeom >= scn.maxgeom:
         return None
     g = scn.geoms[scn.ngeom]
-    mujoco.mjv_initGeom(g, gtype, np.asarray(size, dtype=np.float64),
-                        np.asarray(pos, dtype=np.float64), np.eye(3).ravel(),
-                        np.asarray(rgba, dtype=np.float32))  # fmt: skip
+    mujoco.mjv_initGeom(
+        g,
+        gtype,
+        np.asarray(size, dtype=np.float64),
+        np.asarray(pos, dtype=np.float64),
+        np.eye(3).ravel(),
+        np.asarray(rgba, dtype=np.float32),
+    )
     scn.ngeom += 1
     return g
 
@@ -344,5 +369,10 @@ def _add_geom(scn: mujoco.MjvScene, gtype: int, size, pos, rgba) -> mujoco.MjvGe
 def _add_line(scn: mujoco.MjvScene, a, b, width: float, rgba) -> None:
     g = _add_geom(scn, mujoco.mjtGeom.mjGEOM_CAPSULE, (width, 0.0, 0.0), a, rgba)
     if g is not None:
-        mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_CAPSULE, width,
-                             np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64))  # fmt: skip
+        mujoco.mjv_connector(
+            g,
+            mujoco.mjtGeom.mjGEOM_CAPSULE,
+            width,
+            np.asarray(a, dtype=np.float64),
+            np.asarray(b, dtype=np.float64),
+        )

@@ -68,9 +68,20 @@ class Lidar:
         np.matmul(self._dirs, rot, out=self._vec)  # world-frame beam directions, z = 0
         self._pnt[:] = (x, y, z)
         r = self.config.max_range
-        mujoco.mj_multiRay(self._model, data, self._pnt, self._vec.reshape(-1), self._groups, 1,
-                           self._exclude, self._geomid, self._dist, None, len(self._dist),
-                           r)  # fmt: skip
+        mujoco.mj_multiRay(
+            self._model,
+            data,
+            self._pnt,
+            self._vec.reshape(-1),
+            self._groups,
+            1,
+            self._exclude,
+            self._geomid,
+            self._dist,
+            None,
+            len(self._dist),
+            r,
+        )
         d = self.distances
         np.minimum(self._dist, r, out=d)
         np.copyto(d, r, where=self._geomid < 0)  # no hit: distance -1

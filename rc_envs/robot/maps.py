@@ -5,17 +5,18 @@ Four layout kinds follow the paper's example maps (Freitag et al., Fig. "maps"):
 ones. A map holds
 
 - permanent structure: outer walls and interior walls/pillars/shelves (axis-aligned boxes),
-- temporary static obstacles: boxes and cylinders, about half of them dropped onto the reference path
-  so the robot must leave it,
+- temporary static obstacles: boxes and cylinders, about half of them dropped near the reference
+  path (20-36 % of all, depending on the kind, end up blocking it, so the robot must leave it),
 - moving obstacles: cylinders patrolling back and forth across the reference path,
 - a start pose and a goal at least ``min_goal_distance`` apart, both in free space,
 - the reference path (A* over the permanent obstacles only, see ``planner``).
 
 Every map is solvable: on a grid of the permanent *and* static obstacles inflated by the robot
 radius plus ``SOLVE_MARGIN``, A* finds a way from start to goal at most ``MAX_DETOUR`` times the
-reference path (+ 2 m) long (moving obstacles are not counted: they move out of the way). All randomness comes from the ``numpy.random.Generator`` passed in, so the same seed gives
-the same map. Generation retries a bounded number of times and raises ``ValueError`` saying what
-failed, never hangs.
+reference path (+ 2 m) long (moving obstacles are not counted: they move out of the way). All
+randomness comes from the ``numpy.random.Generator`` passed in, so the same seed gives the same map.
+Generation retries a bounded number of times and raises ``ValueError`` saying what failed, never
+hangs.
 """
 
 from __future__ import annotations
@@ -60,7 +61,8 @@ class MapConfig:
         min_goal_distance: minimum straight-line distance between start and goal (m).
         max_path_length: longest accepted reference path (m); 300 steps at v_ref = 1.2 m/s and
             dt = 0.1 s cover 36 m.
-        robot_radius: the robot's radius (m); the path and the solvability check keep this clearance.
+        robot_radius: the robot's radius (m); the path and the solvability check keep this
+            clearance.
         n_static, n_moving: obstacle counts on every kind; ``None`` uses ``DEFAULT_COUNTS``.
         resolution: planning grid cell size (m).
         path_spacing: spacing of the resampled reference path (m).
@@ -129,7 +131,7 @@ def _empty(cols: int) -> np.ndarray:
 class Layout:
     """One map. Rectangles are ``(cx, cy, hx, hy)``, cylinders ``(x, y, r)``.
 
-    ``movers`` rows are ``(ax, ay, bx, by, radius, speed, phase)``: a cylinder patrolling the segment
+    ``movers`` rows are ``(ax, ay, bx, by, radius, speed, phase)``: a cylinder patrolling segment
     A-B at ``speed`` m/s; ``phase`` in [0, 2) is where it starts (0 at A, 1 at B, back to A at 2).
     """
 
@@ -171,14 +173,18 @@ def mover_phase_rate(movers: np.ndarray) -> np.ndarray:
 
 def _outer(size: float, t: float) -> list[tuple[float, float, float, float]]:
     h = size / 2.0
-    return [(h, t / 2, h, t / 2), (h, size - t / 2, h, t / 2), (t / 2, h, t / 2, h),
-            (size - t / 2, h, t / 2, h)]  # fmt: skip
+    return [
+        (h, t / 2, h, t / 2),
+        (h, size - t / 2, h, t / 2),
+        (t / 2, h, t / 2, h),
+        (size - t / 2, h, t / 2, h),
+    ]
 
 
 def _wall(
     vertical: bool, at: float, lo: float, hi: float, doors: list[float], t: float
 ) -> list[tuple[float, float, float, float]]:
-    """A straight wall from ``lo`` to ``hi`` at ``at``, with door gaps of width DOOR centred at ``doors``."""
+    """A straight wall from ``lo`` to ``hi`` at ``at``, with DOOR-wide gaps centred at ``doors``."""
     edges = [lo]
     for c in sorted(doors):
         edges += [c - DOOR / 2, c + DOOR / 2]
@@ -204,8 +210,10 @@ def _rooms(size: float, t: float, rng: np.random.Generator) -> list:
     m = t + 1.0 + DOOR / 2  # keep doors away from the corners
 
     def doors(split: float) -> list[float]:
-        return [_uniform(rng, m, split - m, "rooms doors"),
-                _uniform(rng, split + m, size - m, "rooms doors")]  # fmt: skip
+        return [
+            _uniform(rng, m, split - m, "rooms doors"),
+            _uniform(rng, split + m, size - m, "rooms doors"),
+        ]
 
     walls = _outer(size, t)
     walls += _wall(True, xv, t, size - t, doors(yh), t)
@@ -285,12 +293,24 @@ def _try_generate(config: MapConfig, rng: np.random.Generator, kind: str) -> Lay
     d = path[min(4, len(path) - 1)] - path[0]
     start_yaw = float(np.arctan2(d[1], d[0]) + rng.uniform(-0.5, 0.5))
     n_static, n_moving = config.counts(kind)
-    boxes, cylinders = _place_static(config, rng, n_static, walls, centers, wall_clear, start, goal,
-                                     path)  # fmt: skip
-    movers = _place_moving(config, rng, n_moving, walls, centers, blocked, start, goal, path,
-                           boxes, cylinders)  # fmt: skip
-    return Layout(kind=kind, size=size, walls=walls, start=start, start_yaw=start_yaw, goal=goal,
-                  path=path, boxes=boxes, cylinders=cylinders, movers=movers)  # fmt: skip
+    boxes, cylinders = _place_static(
+        config, rng, n_static, walls, centers, wall_clear, start, goal, path
+    )
+    movers = _place_moving(
+        config, rng, n_moving, walls, centers, blocked, start, goal, path, boxes, cylinders
+    )
+    return Layout(
+        kind=kind,
+        size=size,
+        walls=walls,
+        start=start,
+        start_yaw=start_yaw,
+        goal=goal,
+        path=path,
+        boxes=boxes,
+        cylinders=cylinders,
+        movers=movers,
+    )
 
 
 def _jitter(rng: np.random.Generator, center: np.ndarray, res: float) -> np.ndarray:
@@ -313,8 +333,9 @@ def _start_goal(
         if len(ok) == 0:
             continue
         goal = _jitter(rng, free[ok[int(rng.integers(len(ok)))]], res)
-        cells = planner.astar(blocked, planner.to_cell(start, res, shape),
-                              planner.to_cell(goal, res, shape))  # fmt: skip
+        cells = planner.astar(
+            blocked, planner.to_cell(start, res, shape), planner.to_cell(goal, res, shape)
+        )
         if cells is None:
             continue
         pts = planner.cell_points(cells, res)
@@ -323,8 +344,10 @@ def _start_goal(
         if s[-1] > config.max_path_length:
             # Too long: move the goal back along the path. A prefix of a shortest path is a
             # shortest path, so no new search is needed.
-            fits = np.flatnonzero((s <= config.max_path_length)
-                                  & (np.hypot(*(pts - start).T) >= config.min_goal_distance))  # fmt: skip
+            fits = np.flatnonzero(
+                (s <= config.max_path_length)
+                & (np.hypot(*(pts - start).T) >= config.min_goal_distance)
+            )
             if len(fits) == 0:
                 continue
             k = int(fits[-1])
@@ -343,7 +366,7 @@ def _start_goal(
 
 
 def _path_point(rng: np.random.Generator, path: np.ndarray, lo: float, hi_from_end: float):
-    """A random point on ``path`` between ``lo`` m from its start and ``hi_from_end`` m from its end,
+    """A random point on ``path``, ``lo`` m or more from its start and ``hi_from_end`` from its end,
     with the path's unit tangent there; ``None`` if the path is too short."""
     s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
     if s[-1] - hi_from_end <= lo:
@@ -417,8 +440,9 @@ def _place_static(
             planner.clearance(centers, b, c) <= r + SOLVE_MARGIN
         )
         shape = blocked.shape
-        cells = planner.astar(blocked, planner.to_cell(start, res, shape),
-                              planner.to_cell(goal, res, shape))  # fmt: skip
+        cells = planner.astar(
+            blocked, planner.to_cell(start, res, shape), planner.to_cell(goal, res, shape)
+        )
         if cells is not None and planner.path_cost(cells) * res <= MAX_DETOUR * length + 2.0:
             return b, c
     raise _Failure(
@@ -462,8 +486,12 @@ def _place_moving(
             c, tangent = spot
             normal = np.array([-tangent[1], tangent[0]])
             ang = rng.uniform(-0.6, 0.6)
-            u = np.array([normal[0] * math.cos(ang) - normal[1] * math.sin(ang),
-                          normal[0] * math.sin(ang) + normal[1] * math.cos(ang)])  # fmt: skip
+            u = np.array(
+                [
+                    normal[0] * math.cos(ang) - normal[1] * math.sin(ang),
+                    normal[0] * math.sin(ang) + normal[1] * math.cos(ang),
+                ]
+            )
         else:
             c = _jitter(rng, free[int(rng.integers(len(free)))], config.resolution)
             ang = rng.uniform(0.0, 2.0 * math.pi)
@@ -513,7 +541,7 @@ def custom_layout(
     path_spacing: float = 0.25,
     kind: str = "custom",
 ) -> Layout:
-    """A hand-made map; the reference path is planned here. Raises ``ValueError`` if there is none."""
+    """A hand-made map with its reference path planned here (``ValueError`` if there is none)."""
     walls = np.asarray(walls, dtype=np.float64).reshape(-1, 4)
     if len(walls) > MAX_WALLS:
         raise ValueError(f"{len(walls)} walls exceed the model capacity {MAX_WALLS}")
@@ -526,9 +554,14 @@ def custom_layout(
     if len(path) < 2:
         path = np.stack([start, goal])
     return Layout(
-        kind=kind, size=float(size), walls=walls, start=start, start_yaw=float(start_yaw),
-        goal=goal, path=path,
+        kind=kind,
+        size=float(size),
+        walls=walls,
+        start=start,
+        start_yaw=float(start_yaw),
+        goal=goal,
+        path=path,
         boxes=_empty(4) if boxes is None else np.asarray(boxes, dtype=np.float64).reshape(-1, 4),
         cylinders=_empty(3) if cylinders is None else np.asarray(cylinders, float).reshape(-1, 3),
         movers=_empty(7) if movers is None else np.asarray(movers, dtype=np.float64).reshape(-1, 7),
-    )  # fmt: skip
+    )

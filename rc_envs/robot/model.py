@@ -65,20 +65,36 @@ class RobotWorld:
             type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
         )
         world.add_geom(
-            name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[half, half, 0.1],
-            pos=[half, half, 0.0], rgba=[0.93, 0.93, 0.9, 1.0], group=FLOOR_GROUP,
-            contype=0, conaffinity=0,
-        )  # fmt: skip
+            name="floor",
+            type=mujoco.mjtGeom.mjGEOM_PLANE,
+            size=[half, half, 0.1],
+            pos=[half, half, 0.0],
+            rgba=[0.93, 0.93, 0.9, 1.0],
+            group=FLOOR_GROUP,
+            contype=0,
+            conaffinity=0,
+        )
         world.add_camera(
-            name="top", pos=[half, half, 2.0 * self.size], quat=[1.0, 0.0, 0.0, 0.0],
-            proj=mujoco.mjtProjection.mjPROJ_ORTHOGRAPHIC, fovy=self.size * 1.02,
-        )  # fmt: skip
+            name="top",
+            pos=[half, half, 2.0 * self.size],
+            quat=[1.0, 0.0, 0.0, 0.0],
+            proj=mujoco.mjtProjection.mjPROJ_ORTHOGRAPHIC,
+            fovy=self.size * 1.02,
+        )
 
         def pool(prefix: str, n: int, gtype: mujoco.mjtGeom, rgba: list[float]) -> list[str]:
             names = [f"{prefix}{i}" for i in range(n)]
             for name in names:
-                world.add_geom(name=name, type=gtype, size=[0.1, 0.1, 0.1], pos=[0, 0, HIDDEN_Z],
-                               rgba=rgba, group=HIDDEN_GROUP, contype=0, conaffinity=0)  # fmt: skip
+                world.add_geom(
+                    name=name,
+                    type=gtype,
+                    size=[0.1, 0.1, 0.1],
+                    pos=[0, 0, HIDDEN_Z],
+                    rgba=rgba,
+                    group=HIDDEN_GROUP,
+                    contype=0,
+                    conaffinity=0,
+                )
             return names
 
         walls = pool("wall", MAX_WALLS, _BOX, [0.35, 0.35, 0.4, 1.0])
@@ -87,22 +103,43 @@ class RobotWorld:
         movers = []
         for i in range(MAX_MOVING):
             body = world.add_body(name=f"mover{i}", mocap=True, pos=[0.0, 0.0, HIDDEN_Z])
-            body.add_geom(name=f"mover{i}", type=_CYL, size=[0.1, 0.1, 0.0],
-                          pos=[0.0, 0.0, OBSTACLE_HEIGHT / 2], rgba=[0.85, 0.2, 0.3, 1.0],
-                          group=HIDDEN_GROUP, contype=0, conaffinity=0)  # fmt: skip
+            body.add_geom(
+                name=f"mover{i}",
+                type=_CYL,
+                size=[0.1, 0.1, 0.0],
+                pos=[0.0, 0.0, OBSTACLE_HEIGHT / 2],
+                rgba=[0.85, 0.2, 0.3, 1.0],
+                group=HIDDEN_GROUP,
+                contype=0,
+                conaffinity=0,
+            )
             movers.append(f"mover{i}")
 
         robot = world.add_body(name="robot", pos=[0.0, 0.0, ROBOT_Z])
         robot.add_joint(name="x", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[1.0, 0.0, 0.0])
         robot.add_joint(name="y", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0.0, 1.0, 0.0])
         robot.add_joint(name="yaw", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0.0, 0.0, 1.0])
-        robot.add_geom(name="robot", type=_CYL, size=[self.robot_radius, ROBOT_HALF_HEIGHT, 0.0],
-                       mass=10.0, rgba=[0.15, 0.35, 0.85, 1.0], group=ROBOT_GROUP, contype=1,
-                       conaffinity=2)  # fmt: skip
-        robot.add_geom(name="heading", type=_BOX, pos=[0.6 * self.robot_radius, 0.0, 0.11],
-                       size=[0.4 * self.robot_radius, 0.05, 0.01], mass=0.01,
-                       rgba=[1.0, 1.0, 1.0, 1.0], group=ROBOT_GROUP, contype=0,
-                       conaffinity=0)  # fmt: skip
+        robot.add_geom(
+            name="robot",
+            type=_CYL,
+            size=[self.robot_radius, ROBOT_HALF_HEIGHT, 0.0],
+            mass=10.0,
+            rgba=[0.15, 0.35, 0.85, 1.0],
+            group=ROBOT_GROUP,
+            contype=1,
+            conaffinity=2,
+        )
+        robot.add_geom(
+            name="heading",
+            type=_BOX,
+            pos=[0.6 * self.robot_radius, 0.0, 0.11],
+            size=[0.4 * self.robot_radius, 0.05, 0.01],
+            mass=0.01,
+            rgba=[1.0, 1.0, 1.0, 1.0],
+            group=ROBOT_GROUP,
+            contype=0,
+            conaffinity=0,
+        )
         # Velocity servos on the planar joints; kv over mass gives a ~10 ms time constant.
         for joint, kv in (("x", 1000.0), ("y", 1000.0), ("yaw", 30.0)):
             act = spec.add_actuator(name=joint, target=joint, trntype=mujoco.mjtTrn.mjTRN_JOINT)
@@ -132,14 +169,17 @@ class RobotWorld:
             m.body_conaffinity[body] = 1
 
     def load(self, layout: Layout) -> None:
-        """Write ``layout``'s walls and obstacles into the geom pools and put the robot at its start."""
+        """Write ``layout``'s walls and obstacles into the pools and put the robot at its start."""
         m, d = self.model, self.data
         if not np.isclose(layout.size, self.size):
             raise ValueError(f"layout size {layout.size} differs from the model's {self.size}")
         boxes = layout.boxes
-        for name, rows, cap in (("walls", layout.walls, MAX_WALLS), ("boxes", boxes, MAX_STATIC),
-                                ("cylinders", layout.cylinders, MAX_STATIC),
-                                ("movers", layout.movers, MAX_MOVING)):  # fmt: skip
+        for name, rows, cap in (
+            ("walls", layout.walls, MAX_WALLS),
+            ("boxes", boxes, MAX_STATIC),
+            ("cylinders", layout.cylinders, MAX_STATIC),
+            ("movers", layout.movers, MAX_MOVING),
+        ):
             if len(rows) > cap:
                 raise ValueError(f"{len(rows)} {name} exceed the model capacity {cap}")
         self._fill_boxes(self.wall_ids, layout.walls, WALL_HEIGHT)
@@ -147,8 +187,9 @@ class RobotWorld:
         cyl = layout.cylinders
         self._fill_cylinders(self.cyl_ids, cyl[:, :2], cyl[:, 2], OBSTACLE_HEIGHT / 2, True)
         mov = layout.movers
-        self._fill_cylinders(self.mover_geom_ids, np.zeros((len(mov), 2)), mov[:, 4],
-                             OBSTACLE_HEIGHT / 2, False)  # fmt: skip
+        self._fill_cylinders(
+            self.mover_geom_ids, np.zeros((len(mov), 2)), mov[:, 4], OBSTACLE_HEIGHT / 2, False
+        )
         self.n_movers = len(mov)
         mujoco.mj_resetData(m, d)
         d.mocap_pos[:, 2] = HIDDEN_Z

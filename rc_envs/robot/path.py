@@ -1,4 +1,4 @@
-"""The reference path at run time: arc-length projection, tracking distance, look-ahead waypoints."""
+"""The reference path at run time: arc-length projection and tracking distance."""
 
 from __future__ import annotations
 

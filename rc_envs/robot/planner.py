@@ -1,4 +1,4 @@
-"""Reference-path planning: occupancy grids, A*, line-of-sight shortcuts, corner rounding, resampling.
+"""Reference-path planning: occupancy grids, A*, line-of-sight shortcuts, rounding, resampling.
 
 The reference path is planned over the *permanent* obstacles only (Freitag et al., Sec. IV-B: "a
 reference path is computed using A*, considering only permanent obstacles"), on a grid whose
@@ -33,7 +33,7 @@ def rect_distance(points: np.ndarray, rects: np.ndarray) -> np.ndarray:
 
 
 def circle_distance(points: np.ndarray, circles: np.ndarray) -> np.ndarray:
-    """Distance from each point ``(..., 2)`` to each circle ``(n, 3)``, zero inside: ``(..., n)``."""
+    """Distance from each point ``(..., 2)`` to each circle ``(n, 3)``, 0 inside: ``(..., n)``."""
     p = np.asarray(points, dtype=np.float64)[..., None, :]
     c = np.asarray(circles, dtype=np.float64).reshape(-1, 3)
     d = np.hypot(p[..., 0] - c[:, 0], p[..., 1] - c[:, 1]) - c[:, 2]
@@ -190,7 +190,7 @@ def reachable(blocked: np.ndarray, start: tuple[int, int], goal: tuple[int, int]
 
 
 def line_free(blocked: np.ndarray, res: float, a: np.ndarray, b: np.ndarray) -> bool:
-    """Whether the segment ``a``-``b`` (world coordinates inside the grid) crosses only free cells."""
+    """Whether segment ``a``-``b`` (world coordinates inside the grid) crosses only free cells."""
     n = max(int(math.ceil(math.dist(a, b) / (0.25 * res))), 1)
     t = np.arange(n + 1) * (1.0 / n)
     j = ((a[0] + t * (b[0] - a[0])) * (1.0 / res)).astype(np.intp)
@@ -217,7 +217,7 @@ def shortcut(blocked: np.ndarray, res: float, points: np.ndarray) -> np.ndarray:
 
 
 def round_corners(points: np.ndarray, cut: float, n: int = 6) -> np.ndarray:
-    """Replace each interior vertex by a quadratic Bezier arc from ``cut`` before to ``cut`` after it.
+    """Replace each interior vertex by a quadratic Bezier arc from ``cut`` before to after it.
 
     The cut is at most 0.45 of each adjacent segment, so arcs never overlap. The arc stays inside
     the corner's triangle and deviates at most ``cut / 2`` from the polyline.

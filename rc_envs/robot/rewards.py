@@ -18,7 +18,8 @@ V_REF = 1.2
 V_MAX = 1.5
 D_TRACK_MAX = 5.0
 REPORT_W_C = 0.1
-# The paper's base-reward subsets (appendix "Mobile robot base reward"): terms added to {goal, progress}.
+# The paper's base-reward subsets (appendix "Mobile robot base reward"): terms added to
+# {goal, progress}.
 BASE_SUBSETS: dict[str, tuple[str, ...]] = {
     "gp": (),
     "gpv": ("velocity",),
@@ -29,7 +30,7 @@ BASE_SUBSETS: dict[str, tuple[str, ...]] = {
 
 
 def spec(w_c: float = REPORT_W_C, base_terms: str = "gp") -> RewardSpec:
-    """The robot's RewardSpec: base {goal: 1, progress: 0.25}, constraint {velocity, action, path: 1}.
+    """The RewardSpec: base {goal: 1, progress: 0.25}, constraint {velocity, action, path: 1}.
 
     ``base_terms`` in ``BASE_SUBSETS`` moves constraint terms into the base group, keeping weights.
     """
@@ -69,7 +70,7 @@ def _l2k(x: np.ndarray, kappa: float) -> np.ndarray:
 def velocity_reward(
     v: np.ndarray | float, v_ref: float = V_REF, v_max: float = V_MAX, kappa: float = KAPPA
 ) -> np.ndarray | float:
-    """``r_v = 1 - 2 l(v - v_ref) / max(l(-v_ref), l(v_max - v_ref))`` in [-1, 1] for v in [0, v_max].
+    """``r_v = 1 - 2 l(v - v_ref) / max(l(-v_ref), l(v_max - v_ref))``, in [-1, 1] on [0, v_max].
 
     Going too fast costs more than going too slow (kappa > 0.5).
     """

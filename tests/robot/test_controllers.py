@@ -1,8 +1,8 @@
 """The pure-pursuit baseline reaches the goal on most static maps.
 
-Measured (seeds 0-49): static maps (corridor, warehouse) 37/50 = 74 % goal, 0 collisions;
-dynamic maps (rooms, hall) 16/50 = 32 % goal (it does not predict the moving obstacles).
-Seeds 0-19 on static maps: 14/20 = 70 %.
+Measured: static maps (corridor, warehouse) seeds 0-199: 195/200 = 97.5 % goal (5 timeouts,
+0 collisions); seeds 0-49: 50/50; seeds 0-19: 20/20. Dynamic maps (rooms, hall) seeds 0-199:
+49/200 = 24.5 % goal, 135 collisions (it does not predict the moving obstacles); seeds 0-49: 10/50.
 """
 
 import collections
@@ -25,16 +25,16 @@ def success_rate(kinds: tuple[str, ...], seeds: range) -> tuple[float, collectio
 
 def test_pure_pursuit_reaches_most_static_goals():
     rate, outcomes = success_rate(("corridor", "warehouse"), range(20))
-    assert rate >= 0.55, outcomes  # measured 0.70
+    assert rate >= 0.85, outcomes  # measured 1.00 (20/20)
 
 
 @pytest.mark.slow
 def test_pure_pursuit_success_rates_over_50_seeds():
     static, s_out = success_rate(("corridor", "warehouse"), range(50))
     dynamic, d_out = success_rate(("rooms", "hall"), range(50))
-    assert static >= 0.65, s_out  # measured 0.74
+    assert static >= 0.9, s_out  # measured 1.00 (50/50)
     assert s_out["collision"] <= 2, s_out  # measured 0
-    assert dynamic >= 0.2, d_out  # measured 0.32
+    assert dynamic >= 0.1, d_out  # measured 0.20 (10/50)
 
 
 def test_controller_follows_the_env_layout():

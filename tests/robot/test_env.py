@@ -16,8 +16,14 @@ from rc_envs.spec import RewardSpec
 ID = "rc_envs/MobileRobot-v0"
 SIZE = 12.0
 T = 0.2
-WALLS = np.array([[6.0, T / 2, 6.0, T / 2], [6.0, SIZE - T / 2, 6.0, T / 2],
-                  [T / 2, 6.0, T / 2, 6.0], [SIZE - T / 2, 6.0, T / 2, 6.0]])  # fmt: skip
+WALLS = np.array(
+    [
+        [6.0, T / 2, 6.0, T / 2],
+        [6.0, SIZE - T / 2, 6.0, T / 2],
+        [T / 2, 6.0, T / 2, 6.0],
+        [SIZE - T / 2, 6.0, T / 2, 6.0],
+    ]
+)
 
 
 def room(start, goal, yaw=0.0, **kw) -> maps.Layout:

@@ -11,8 +11,14 @@ from rc_envs.robot import maps
 
 SIZE = 12.0
 T = 0.2
-WALLS = np.array([[6.0, T / 2, 6.0, T / 2], [6.0, SIZE - T / 2, 6.0, T / 2],
-                  [T / 2, 6.0, T / 2, 6.0], [SIZE - T / 2, 6.0, T / 2, 6.0]])  # fmt: skip
+WALLS = np.array(
+    [
+        [6.0, T / 2, 6.0, T / 2],
+        [6.0, SIZE - T / 2, 6.0, T / 2],
+        [T / 2, 6.0, T / 2, 6.0],
+        [SIZE - T / 2, 6.0, T / 2, 6.0],
+    ]
+)
 
 
 def _ray_rects(p, d, rects):
@@ -42,8 +48,9 @@ def test_lidar_matches_analytic_distances():
     boxes = np.array([[9.0, 6.0, 0.5, 1.0]])
     cylinders = np.array([[4.0, 9.0, 0.6]])
     yaw = 0.3
-    layout = maps.custom_layout(WALLS, [5.0, 5.0], [10.0, 10.0], size=SIZE, start_yaw=yaw,
-                                boxes=boxes, cylinders=cylinders)  # fmt: skip
+    layout = maps.custom_layout(
+        WALLS, [5.0, 5.0], [10.0, 10.0], size=SIZE, start_yaw=yaw, boxes=boxes, cylinders=cylinders
+    )
     env = gym.make("rc_envs/MobileRobot-v0", map_size=SIZE, lidar_range=6.0, n_beams=90)
     obs, _ = env.reset(seed=0, options={"layout": layout})
     u = env.unwrapped

@@ -39,8 +39,9 @@ def test_generated_maps_are_valid(seed, kind):
     res = CONFIG.resolution
     blocked = planner.occupancy(lay.size, res, rects, circles, inflate=R)
     shape = blocked.shape
-    assert planner.reachable(blocked, planner.to_cell(lay.start, res, shape),
-                             planner.to_cell(lay.goal, res, shape))  # fmt: skip
+    assert planner.reachable(
+        blocked, planner.to_cell(lay.start, res, shape), planner.to_cell(lay.goal, res, shape)
+    )
     # Obstacle counts and kinds: kinds 0 and 2 move, 1 and 3 do not.
     n_static, n_moving = CONFIG.counts(kind)
     assert len(lay.boxes) + len(lay.cylinders) == n_static
@@ -103,8 +104,9 @@ def test_unsatisfiable_maps_fail_fast_and_say_why():
 
 
 def test_custom_layout_plans_or_refuses():
-    walls = np.array([[5.0, 0.1, 5.0, 0.1], [5.0, 9.9, 5.0, 0.1], [0.1, 5.0, 0.1, 5.0],
-                      [9.9, 5.0, 0.1, 5.0]])  # fmt: skip
+    walls = np.array(
+        [[5.0, 0.1, 5.0, 0.1], [5.0, 9.9, 5.0, 0.1], [0.1, 5.0, 0.1, 5.0], [9.9, 5.0, 0.1, 5.0]]
+    )
     lay = maps.custom_layout(walls, [2.0, 5.0], [8.0, 5.0], size=10.0)
     assert planner.clearance(lay.path, walls).min() >= R
     closed = np.vstack([walls, [[5.0, 5.0, 0.1, 5.0]]])

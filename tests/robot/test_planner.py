@@ -118,5 +118,6 @@ def test_rect_and_circle_distance():
     pts = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 1.5]])
     np.testing.assert_allclose(planner.rect_distance(pts, rect)[:, 0], [0.0, 1.0, math.sqrt(2)])
     circ = np.array([[0.0, 0.0, 1.0]])
-    np.testing.assert_allclose(planner.circle_distance(pts, circ)[:, 0],
-                               [0.0, 1.0, math.hypot(2, 1.5) - 1])  # fmt: skip
+    np.testing.assert_allclose(
+        planner.circle_distance(pts, circ)[:, 0], [0.0, 1.0, math.hypot(2, 1.5) - 1]
+    )

@@ -40,8 +40,9 @@ def test_progress_known_points():
 def test_action_and_goal():
     assert rewards.action_reward(np.zeros(2)) == 1.0
     assert rewards.action_reward(np.array([1.0, -1.0])) == -1.0
-    np.testing.assert_array_equal(rewards.action_reward(np.array([[0.5, 0.0], [0.25, -0.25]])),
-                                  [0.5, 0.5])  # fmt: skip
+    np.testing.assert_array_equal(
+        rewards.action_reward(np.array([[0.5, 0.0], [0.25, -0.25]])), [0.5, 0.5]
+    )
     assert rewards.goal_reward(True) == 100.0
     assert rewards.goal_reward(False) == 0.0
 
@@ -57,9 +58,14 @@ def test_spec_groups_and_weights():
 
 @pytest.mark.parametrize(
     ("subset", "moved"),
-    [("gp", set()), ("gpv", {"velocity"}), ("gpa", {"action"}), ("gpx", {"path"}),
-     ("full", {"velocity", "action", "path"})],
-)  # fmt: skip
+    [
+        ("gp", set()),
+        ("gpv", {"velocity"}),
+        ("gpa", {"action"}),
+        ("gpx", {"path"}),
+        ("full", {"velocity", "action", "path"}),
+    ],
+)
 def test_base_subsets_keep_weights(subset, moved):
     s = rewards.spec(w_c=1.0, base_terms=subset)
     assert set(s.base) == {"goal", "progress"} | moved
