@@ -79,7 +79,9 @@ def test_whole_step_rate(benchmark, name, impl):
         for action in actions:
             step(action)
 
-    benchmark.pedantic(episode, setup=lambda: step.__self__.reset() and None, rounds=8, warmup_rounds=1)
+    benchmark.pedantic(
+        episode, setup=lambda: step.__self__.reset() and None, rounds=8, warmup_rounds=1
+    )
     best_seconds[("whole", name, impl)] = benchmark.stats.stats.min / STEPS
     benchmark.extra_info["steps_per_s"] = STEPS / benchmark.stats.stats.mean
 
