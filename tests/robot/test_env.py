@@ -246,9 +246,9 @@ def test_sync_vector_env_carries_term_arrays():
     for name in ("goal", "progress", "velocity", "action", "path"):
         values = info["reward_terms"][name]
         assert values.shape == (2,) and values.dtype == np.float64
-    spec = envs.unwrapped.get_attr("reward_spec")[0] if hasattr(envs, "unwrapped") else None
-    if spec is not None:
-        np.testing.assert_array_equal(r, spec.term_matrix(info["reward_terms"]) @ spec.weights())
+    spec = envs.get_attr("reward_spec")[0]
+    np.testing.assert_array_equal(r, spec.term_matrix(info["reward_terms"]) @ spec.weights())
+    assert info["outcome"].shape == (2,) and info["is_success"].dtype == bool
     envs.close()
 
 
