@@ -127,6 +127,20 @@ def test_full_speed_along_the_path_gives_progress_one():
     assert t["path"] == pytest.approx(1.0, abs=1e-6)
 
 
+def test_waypoints_and_goal_in_the_robot_frame():
+    env = make()
+    obs, _ = env.reset(seed=0, options={"layout": room([2.0, 6.0], [11.0, 6.0], yaw=0.0)})
+    wp = obs[132:176].reshape(22, 2) * SIZE
+    # 0.5 m apart from the vertex after the projection; the goal 9 m ahead repeats past the end.
+    np.testing.assert_allclose(wp[:, 0], np.minimum(0.25 + 0.5 * np.arange(22), 9.0), atol=1e-5)
+    np.testing.assert_allclose(wp[:, 1], 0.0, atol=1e-5)
+    np.testing.assert_allclose(obs[176:178] * SIZE, [9.0, 0.0], atol=1e-5)
+    np.testing.assert_allclose(obs[128:130], [(2.0 - 6.0) / 6.0, 0.0], atol=1e-6)
+    # Turned by +90 degrees, the path lies to the robot's right (negative y).
+    obs, _ = env.reset(seed=0, options={"layout": room([2.0, 6.0], [11.0, 6.0], yaw=np.pi / 2)})
+    np.testing.assert_allclose(obs[176:178] * SIZE, [0.0, -9.0], atol=1e-5)
+
+
 def test_moving_obstacles_move_and_can_collide():
     mover = np.array([[6.0, 3.0, 6.0, 9.0, 0.4, 0.8, 0.0]])  # patrols through the robot's spot
     env = make()
