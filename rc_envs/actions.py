@@ -26,11 +26,14 @@ def clip_unit_action(action: object, shape: tuple[int, ...]) -> tuple[np.ndarray
     """Check and clip an action of a ``[-1, 1]^d`` Box; return it with its L1 norm ``sum |a_i|``.
 
     The same checks and clipping as :func:`clip_action`, fused with the norm that action penalties
-    need, at about half the cost per step: an action already inside the box is returned as is (as a
-    float64 array, possibly the caller's own). The norm is summed in order over the clipped entries,
-    so for ``d < 8`` it equals ``np.abs(clipped).sum()`` bit for bit.
+    need, at about half the cost per step: an action already inside the box is returned as is (a
+    float32 or float64 array keeps its dtype and may be the caller's own; anything else becomes
+    float64). The norm is summed in order over the clipped entries, so for ``d < 8`` it equals
+    ``np.abs(clipped).sum()`` in float64 bit for bit.
     """
-    a = np.asarray(action, dtype=np.float64)
+    a = np.asarray(action)
+    if a.dtype != np.float64 and a.dtype != np.float32:
+        a = a.astype(np.float64)
     if a.shape != shape:
         raise ValueError(f"action must have shape {shape}, got shape {a.shape}: {action!r}")
     values = a.tolist() if a.ndim == 1 else a.ravel().tolist()

@@ -51,3 +51,15 @@ def test_fused_norm_equals_the_pure_penalty_bit_for_bit(action):
 def test_action_l1_penalty_is_vectorised_and_bounded():
     batch = np.array([[0.0, 0.0], [1.0, -1.0], [0.5, 0.0]])
     np.testing.assert_array_equal(action_l1_penalty(batch), [0.0, -1.0, -0.25])
+
+
+@given(arrays(np.float32, 6, elements=st.floats(-3, 3, width=32)))
+def test_float32_actions_keep_their_values(action):
+    clipped, norm = clip_unit_action(action, (6,))
+    np.testing.assert_array_equal(clipped, np.clip(action, -1, 1))
+    assert -norm / 6 == action_l1_penalty(np.clip(action.astype(np.float64), -1, 1))
+
+
+def test_non_numeric_actions_raise():
+    with pytest.raises(ValueError):
+        clip_unit_action(np.array(["left", "right"]), (2,))
