@@ -1,0 +1,357 @@
+"""Gradient steps/s of RC-TD3 and RC-SAC vs Stable-Baselines3 ``train()`` vs a CleanRL-style loop.
+
+Every variant does the same work per gradient step: sample a batch of 128 from its replay buffer,
+update twin critics and the actor (2x256 ReLU MLPs, Adam 3e-4), Polyak-average the targets; TD3
+with policy delay 2, SAC with the actor and alpha every step. Shapes obs 17 / act 6 (cheetah-like)
+and obs 178 / act 2 (the mobile robot). One round = ``STEPS`` gradient steps; the best round counts.
+
+``test_speed_ratios`` (last in the file) turns the best rounds into ratios, prints them, writes them
+to ``.benchmarks/agent_speed_ratios.json`` and checks the targets: >= 2x SB3, >= 1.3x CleanRL-style,
+curriculum + term re-weighting <= 2 % of an update. Threads: ``RC_BENCH_THREADS`` (default 1).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from rc_agents import rc_sac, rc_td3
+from rc_agents.buffer import TermReplayBuffer
+from rc_agents.curriculum import RewardCurriculum
+from rc_envs import RewardSpec
+
+pytestmark = pytest.mark.benchmark
+
+THREADS = int(os.environ.get("RC_BENCH_THREADS", "1"))
+SHAPES = [(17, 6), (178, 2)]
+STEPS = 200
+ROUNDS = 5
+FILL = 20_000
+BATCH = 128
+best_seconds: dict[tuple[str, str, int], float] = {}
+SPEC = RewardSpec(
+    terms=("goal", "progress", "velocity", "action", "path"),
+    base={"goal": 1.0, "progress": 0.25},
+    constraint={"velocity": 1.0, "action": 1.0, "path": 1.0},
+    w_c=0.5,
+)
+
+
+@pytest.fixture(autouse=True)
+def threads():
+    before = torch.get_num_threads()
+    torch.set_num_threads(THREADS)
+    yield
+    torch.set_num_threads(before)
+
+
+def spaces(obs_dim: int, act_dim: int) -> tuple[gym.spaces.Box, gym.spaces.Box]:
+    return (
+        gym.spaces.Box(-np.inf, np.inf, (obs_dim,), np.float32),
+        gym.spaces.Box(-1.0, 1.0, (act_dim,), np.float32),
+    )
+
+
+def random_data(obs_dim: int, act_dim: int, n: int = FILL, seed: int = 0):
+    rng = np.random.default_rng(seed)
+    obs = rng.standard_normal((n + 1, obs_dim)).astype(np.float32)
+    act = rng.uniform(-1, 1, (n, act_dim)).astype(np.float32)
+    terms = rng.standard_normal((n, SPEC.n_terms)).astype(np.float32)
+    done = np.zeros(n, dtype=bool)
+    done[999::1000] = True
+    return obs, act, terms, done
+
+
+def measure(benchmark, key: tuple[str, str, int], fn) -> None:
+    fn()  # warm-up (allocator, lazy optimizer state)
+    benchmark.pedantic(fn, rounds=ROUNDS, iterations=1)
+    best_seconds[key] = benchmark.stats.stats.min / STEPS
+
+
+# ----------------------------------------------------------------- ours
+def ours(algo: str, obs_dim: int, act_dim: int, reweight: bool = True):
+    torch.manual_seed(0)
+    low, high = -np.ones(act_dim, np.float32), np.ones(act_dim, np.float32)
+    if algo == "td3":
+        agent = rc_td3.RCTD3(obs_dim, act_dim, low, high, rc_td3.Args(gamma=0.99))
+    else:
+        agent = rc_sac.RCSAC(obs_dim, act_dim, low, high, rc_sac.Args(gamma=0.99))
+    buffer = TermReplayBuffer(FILL + 100, (obs_dim,), act_dim, SPEC.n_terms)
+    obs, act, terms, done = random_data(obs_dim, act_dim)
+    for i in range(FILL):
+        buffer.add(obs[i], act[i], terms[i], False, obs[i + 1], done[i])
+    curriculum = RewardCurriculum(SPEC, mode="auto", threshold=-50.0)
+    rng = np.random.default_rng(0)
+
+    def run():
+        for _ in range(STEPS):
+            batch = buffer.sample(BATCH, rng)
+            if reweight:  # the real loop: phase weights from the curriculum, r = terms @ w
+                agent.update(batch, curriculum.weights())
+            else:  # a plain agent: a stored scalar reward column, no curriculum
+                reward = batch["terms"][:, 0]
+                agent.update_on_reward(
+                    batch["obs"], batch["actions"], reward, batch["terminated"], batch["next_obs"]
+                )
+        agent.end_iteration()
+        if reweight:
+            curriculum.observe(STEPS, agent.fit_loss())
+
+    return run
+
+
+# ----------------------------------------------------------------- SB3
+def sb3(algo: str, obs_dim: int, act_dim: int):
+    from stable_baselines3 import SAC, TD3
+    from stable_baselines3.common.env_util import DummyVecEnv
+
+    obs_space, act_space = spaces(obs_dim, act_dim)
+
+    class Dummy(gym.Env):
+        observation_space, action_space = obs_space, act_space
+
+        def reset(self, *, seed=None, options=None):
+            return np.zeros(obs_dim, np.float32), {}
+
+        def step(self, action):
+            return np.zeros(obs_dim, np.float32), 0.0, False, False, {}
+
+    cls = TD3 if algo == "td3" else SAC
+    kwargs = dict(
+        policy_kwargs={"net_arch": [256, 256]},
+        learning_rate=3e-4,
+        batch_size=BATCH,
+        buffer_size=FILL + 100,
+        tau=0.005,
+        gamma=0.99,
+        learning_starts=0,
+        device="cpu",
+        seed=0,
+    )
+    if algo == "sac":
+        kwargs["ent_coef"] = "auto_1.0"
+    model = cls("MlpPolicy", DummyVecEnv([Dummy]), **kwargs)
+    obs, act, terms, done = random_data(obs_dim, act_dim)
+    rb = model.replay_buffer
+    rb.observations[:FILL, 0] = obs[:-1]
+    rb.next_observations[:FILL, 0] = obs[1:]
+    rb.actions[:FILL, 0] = act
+    rb.rewards[:FILL, 0] = terms[:, 0]
+    rb.dones[:FILL, 0] = done
+    rb.pos = FILL
+    model._setup_learn(total_timesteps=1, progress_bar=False)
+
+    def run():
+        model.train(gradient_steps=STEPS, batch_size=BATCH)
+
+    return run
+
+
+# ----------------------------------------------------------------- CleanRL-style
+class QNetwork(nn.Module):
+    def __init__(self, obs_dim, act_dim):
+        super().__init__()
+        self.fc1 = nn.Linear(obs_dim + act_dim, 256)
+        self.fc2 = nn.Linear(256, 256)
+        self.fc3 = nn.Linear(256, 1)
+
+    def forward(self, x, a):
+        x = torch.cat([x, a], 1)
+        return self.fc3(F.relu(self.fc2(F.relu(self.fc1(x)))))
+
+
+class TD3Actor(nn.Module):
+    def __init__(self, obs_dim, act_dim):
+        super().__init__()
+        self.fc1, self.fc2 = nn.Linear(obs_dim, 256), nn.Linear(256, 256)
+        self.fc_mu = nn.Linear(256, act_dim)
+        self.register_buffer("action_scale", torch.ones(act_dim))
+        self.register_buffer("action_bias", torch.zeros(act_dim))
+
+    def forward(self, x):
+        x = torch.tanh(self.fc_mu(F.relu(self.fc2(F.relu(self.fc1(x))))))
+        return x * self.action_scale + self.action_bias
+
+
+class SACActor(nn.Module):
+    def __init__(self, obs_dim, act_dim):
+        super().__init__()
+        self.fc1, self.fc2 = nn.Linear(obs_dim, 256), nn.Linear(256, 256)
+        self.fc_mean, self.fc_logstd = nn.Linear(256, act_dim), nn.Linear(256, act_dim)
+        self.register_buffer("action_scale", torch.ones(act_dim))
+        self.register_buffer("action_bias", torch.zeros(act_dim))
+
+    def get_action(self, x):
+        x = F.relu(self.fc2(F.relu(self.fc1(x))))
+        mean, log_std = self.fc_mean(x), torch.tanh(self.fc_logstd(x))
+        log_std = -5 + 0.5 * (2 - -5) * (log_std + 1)
+        normal = torch.distributions.Normal(mean, log_std.exp())
+        x_t = normal.rsample()
+        y_t = torch.tanh(x_t)
+        action = y_t * self.action_scale + self.action_bias
+        log_prob = normal.log_prob(x_t) - torch.log(self.action_scale * (1 - y_t.pow(2)) + 1e-6)
+        return action, log_prob.sum(1, keepdim=True)
+
+
+def cleanrl(algo: str, obs_dim: int, act_dim: int):
+    """cleanrl/td3_continuous_action.py and sac_continuous_action.py's update loops (SAC with
+    policy_frequency = target_network_frequency = 1, the paper's schedule), SB3's ReplayBuffer."""
+    from stable_baselines3.common.buffers import ReplayBuffer
+
+    torch.manual_seed(0)
+    obs_space, act_space = spaces(obs_dim, act_dim)
+    rb = ReplayBuffer(FILL + 100, obs_space, act_space, "cpu", handle_timeout_termination=False)
+    obs, act, terms, done = random_data(obs_dim, act_dim)
+    rb.observations[:FILL, 0], rb.next_observations[:FILL, 0] = obs[:-1], obs[1:]
+    rb.actions[:FILL, 0], rb.rewards[:FILL, 0], rb.dones[:FILL, 0] = act, terms[:, 0], done
+    rb.pos = FILL
+    qf1, qf2 = QNetwork(obs_dim, act_dim), QNetwork(obs_dim, act_dim)
+    qf1_t, qf2_t = QNetwork(obs_dim, act_dim), QNetwork(obs_dim, act_dim)
+    qf1_t.load_state_dict(qf1.state_dict())
+    qf2_t.load_state_dict(qf2.state_dict())
+    q_opt = torch.optim.Adam(list(qf1.parameters()) + list(qf2.parameters()), lr=3e-4)
+    gamma, tau = 0.99, 0.005
+    if algo == "td3":
+        actor, actor_t = TD3Actor(obs_dim, act_dim), TD3Actor(obs_dim, act_dim)
+        actor_t.load_state_dict(actor.state_dict())
+        a_opt = torch.optim.Adam(actor.parameters(), lr=3e-4)
+
+        def run():
+            for step in range(STEPS):
+                data = rb.sample(BATCH)
+                with torch.no_grad():
+                    clipped_noise = (torch.randn_like(data.actions) * 0.2).clamp(-0.5, 0.5)
+                    next_a = (actor_t(data.next_observations) + clipped_noise).clamp(-1, 1)
+                    qf1_next = qf1_t(data.next_observations, next_a)
+                    qf2_next = qf2_t(data.next_observations, next_a)
+                    min_next = torch.min(qf1_next, qf2_next)
+                    next_q = data.rewards.flatten() + (1 - data.dones.flatten()) * gamma * (
+                        min_next
+                    ).view(-1)
+                qf1_a = qf1(data.observations, data.actions).view(-1)
+                qf2_a = qf2(data.observations, data.actions).view(-1)
+                qf_loss = F.mse_loss(qf1_a, next_q) + F.mse_loss(qf2_a, next_q)
+                q_opt.zero_grad()
+                qf_loss.backward()
+                q_opt.step()
+                if step % 2 == 0:
+                    actor_loss = -qf1(data.observations, actor(data.observations)).mean()
+                    a_opt.zero_grad()
+                    actor_loss.backward()
+                    a_opt.step()
+                    for net, target in ((actor, actor_t), (qf1, qf1_t), (qf2, qf2_t)):
+                        for p, tp in zip(net.parameters(), target.parameters(), strict=True):
+                            tp.data.copy_(tau * p.data + (1 - tau) * tp.data)
+
+        return run
+
+    actor = SACActor(obs_dim, act_dim)
+    a_opt = torch.optim.Adam(actor.parameters(), lr=3e-4)
+    target_entropy = -float(act_dim)
+    log_alpha = torch.zeros(1, requires_grad=True)
+    alpha_opt = torch.optim.Adam([log_alpha], lr=3e-4)
+
+    def run():
+        for _ in range(STEPS):
+            alpha = log_alpha.exp().item()
+            data = rb.sample(BATCH)
+            with torch.no_grad():
+                next_a, next_logp = actor.get_action(data.next_observations)
+                qf1_next = qf1_t(data.next_observations, next_a)
+                qf2_next = qf2_t(data.next_observations, next_a)
+                min_next = torch.min(qf1_next, qf2_next) - alpha * next_logp
+                next_q = data.rewards.flatten() + (1 - data.dones.flatten()) * gamma * (
+                    min_next
+                ).view(-1)
+            qf1_a = qf1(data.observations, data.actions).view(-1)
+            qf2_a = qf2(data.observations, data.actions).view(-1)
+            qf_loss = F.mse_loss(qf1_a, next_q) + F.mse_loss(qf2_a, next_q)
+            q_opt.zero_grad()
+            qf_loss.backward()
+            q_opt.step()
+            pi, log_pi = actor.get_action(data.observations)
+            min_q_pi = torch.min(qf1(data.observations, pi), qf2(data.observations, pi))
+            actor_loss = ((alpha * log_pi) - min_q_pi).mean()
+            a_opt.zero_grad()
+            actor_loss.backward()
+            a_opt.step()
+            with torch.no_grad():
+                _, log_pi = actor.get_action(data.observations)
+            alpha_loss = (-log_alpha.exp() * (log_pi + target_entropy)).mean()
+            alpha_opt.zero_grad()
+            alpha_loss.backward()
+            alpha_opt.step()
+            for net, target in ((qf1, qf1_t), (qf2, qf2_t)):
+                for p, tp in zip(net.parameters(), target.parameters(), strict=True):
+                    tp.data.copy_(tau * p.data + (1 - tau) * tp.data)
+
+    return run
+
+
+VARIANTS = {"rc": ours, "rc (stored reward)": None, "sb3": sb3, "cleanrl": cleanrl}
+
+
+@pytest.mark.parametrize("obs_dim, act_dim", SHAPES, ids=lambda v: str(v))
+@pytest.mark.parametrize("impl", list(VARIANTS))
+@pytest.mark.parametrize("algo", ["td3", "sac"])
+def test_update_speed(benchmark, algo, impl, obs_dim, act_dim):
+    if impl == "rc (stored reward)":
+        fn = ours(algo, obs_dim, act_dim, reweight=False)
+    else:
+        fn = VARIANTS[impl](algo, obs_dim, act_dim)
+    benchmark.group = f"{algo} obs {obs_dim} act {act_dim}"
+    measure(benchmark, (algo, impl, obs_dim), fn)
+
+
+def test_reweight_cost(benchmark):
+    """The curriculum's share of an update in isolation: ``terms @ curriculum.weights()`` per
+    gradient step plus one ``observe`` per iteration of 1000 steps."""
+    curriculum = RewardCurriculum(SPEC, mode="auto", threshold=-50.0)
+    terms = torch.randn(BATCH, SPEC.n_terms)
+
+    def run():
+        for i in range(STEPS):
+            terms @ curriculum.weights()
+            if i % 1000 == 0:
+                curriculum.observe(i, 1.0)
+
+    benchmark.pedantic(run, rounds=ROUNDS, iterations=1)
+    best_seconds[("any", "reweight", 0)] = benchmark.stats.stats.min / STEPS
+
+
+def test_speed_ratios():
+    """Ratios of the best rounds above; targets of the issue (run with the whole file)."""
+    rows = {}
+    for algo in ("td3", "sac"):
+        for obs_dim, _ in SHAPES:
+            t = {impl: best_seconds.get((algo, impl, obs_dim)) for impl in VARIANTS}
+            if any(v is None for v in t.values()):
+                pytest.skip("run the whole file: the ratios need every variant")
+            rows[f"{algo} obs {obs_dim}"] = {
+                "updates_per_s": {k: round(1 / v, 1) for k, v in t.items()},
+                "vs_sb3": round(t["sb3"] / t["rc"], 2),
+                "vs_cleanrl": round(t["cleanrl"] / t["rc"], 2),
+                # end-to-end difference (noisy: two separate measurements) and the isolated cost
+                "reweight_overhead_pct_measured": round(
+                    100 * (t["rc"] - t["rc (stored reward)"]) / t["rc"], 2
+                ),
+                "reweight_overhead_pct": round(
+                    100 * best_seconds[("any", "reweight", 0)] / t["rc"], 2
+                ),
+            }
+    out = Path(".benchmarks")
+    out.mkdir(exist_ok=True)
+    (out / "agent_speed_ratios.json").write_text(json.dumps({"threads": THREADS, **rows}, indent=2))
+    print(json.dumps(rows, indent=2))
+    for name, row in rows.items():
+        assert row["vs_sb3"] >= 2.0, (name, row)
+        assert row["vs_cleanrl"] >= 1.3, (name, row)
+        assert row["reweight_overhead_pct"] <= 2.0, (name, row)
