@@ -31,8 +31,11 @@ class PurePursuit:
     spirit of vector field histograms). It follows the pure-pursuit arc ``2 sin(h) / lookahead``
     towards an unobstructed target and turns with ``turn_gain * h`` towards a detour heading
     ``h``; it slows from ``v_ref`` to ``v_min`` as the free range (along ``h`` and straight ahead)
-    closes from ``slow_distance`` to ``stop_distance``. Accelerations are proportional to the
-    speed/turn-rate errors, saturated to [-1, 1].
+    closes from ``slow_distance`` to ``stop_distance``, and it waits (slows to ``v_min``) while a
+    lidar return within ``yield_distance`` and ``yield_cone`` radians of straight ahead comes closer
+    by itself (a moving obstacle, found by comparing the observation's two lidar frames; set
+    ``yield_distance=0`` to turn this off). Accelerations are proportional to the speed/turn-rate
+    errors, saturated to [-1, 1].
     """
 
     map_size: float = 16.0
@@ -48,6 +51,9 @@ class PurePursuit:
     half_width: float = 0.45
     stickiness: float = 1.0
     turn_gain: float = 2.5
+    yield_distance: float = 2.5
+    mover_tolerance: float = 0.03
+    yield_cone: float = 0.5
 
     @classmethod
     def for_env(cls, env: gym.Env, **overrides: float) -> PurePursuit:
@@ -64,6 +70,7 @@ class PurePursuit:
     def __post_init__(self) -> None:
         angles = 2.0 * np.pi * np.arange(self.n_beams) / self.n_beams
         self._angles = np.where(angles > np.pi, angles - 2.0 * np.pi, angles)
+        self._dirs = np.stack([np.cos(angles), np.sin(angles)], axis=1)
         self._last: float | None = None
 
     def reset(self) -> None:
@@ -106,6 +113,10 @@ class PurePursuit:
         # The chosen heading, expressed in the next step's robot frame.
         self._last = None if heading == bearing else heading - omega * robot_env.DT
         clear = min(clear, float(free[0]))  # the robot still moves along its current heading
+        if self.yield_distance > 0.0:
+            moving = self._moving(ranges, obs[b : 2 * b] * self.lidar_range, v, omega)
+            if (moving & (np.abs(self._angles) < self.yield_cone)).any():
+                clear = 0.0  # a moving obstacle ahead: let it pass
         scale = (clear - self.stop_distance) / (self.slow_distance - self.stop_distance)
         v_des = self.v_min + (self.v_ref - self.v_min) * min(max(scale, 0.0), 1.0)
         v_des *= max(math.cos(heading), 0.0)  # turn on the spot towards headings behind
@@ -119,6 +130,29 @@ class PurePursuit:
         a_v = (v_des - v) / (robot_env.ACC_MAX * robot_env.DT)
         a_w = (omega_des - omega) / (robot_env.ALPHA_MAX * robot_env.DT)
         return np.clip(np.array([a_v, a_w]), -1.0, 1.0).astype(np.float32)
+
+    def _moving(self, ranges: np.ndarray, prev: np.ndarray, v: float, omega: float) -> np.ndarray:
+        """Beams within ``yield_distance`` that hit something closer than the last frame explains.
+
+        The previous frame's returns are moved into the current robot frame with the step the
+        robot just made (speed ``v`` along the step's midpoint heading, turn ``omega dt``; both are
+        in the observation and exact), so static surfaces line up again. A current return more
+        than ``mover_tolerance`` nearer than both previous returns around its direction belongs to
+        something that came closer by itself. (Surfaces newly revealed behind an edge are farther,
+        so they do not count.)
+        """
+        dt = robot_env.DT
+        turn = omega * dt
+        p = prev[:, None] * self._dirs - v * dt * np.array([math.cos(turn / 2), math.sin(turn / 2)])
+        ang = np.arctan2(p[:, 1], p[:, 0]) - turn
+        ang = np.mod(ang, 2.0 * np.pi)
+        rng = np.hypot(p[:, 0], p[:, 1])
+        order = np.argsort(ang)
+        ang, rng = ang[order], rng[order]
+        beam = np.mod(self._angles, 2.0 * np.pi)
+        hi = np.searchsorted(ang, beam) % len(ang)
+        expected = np.minimum(rng[hi], rng[hi - 1])  # hi - 1 wraps to the last at 0
+        return (ranges < self.yield_distance) & (ranges < expected - self.mover_tolerance)
 
 
 def rollout(

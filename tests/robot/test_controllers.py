@@ -1,16 +1,19 @@
 """The pure-pursuit baseline reaches the goal on most static maps.
 
-Measured: static maps (corridor, warehouse) seeds 0-199: 195/200 = 97.5 % goal (5 timeouts,
+Measured: static maps (corridor, warehouse) seeds 0-199: 196/200 = 98 % goal (4 timeouts,
 0 collisions); seeds 0-49: 50/50; seeds 0-19: 20/20. Dynamic maps (rooms, hall) seeds 0-199:
-49/200 = 24.5 % goal, 135 collisions (it does not predict the moving obstacles); seeds 0-49: 10/50.
+57/200 = 28.5 % goal, 117 collisions, 26 timeouts (it waits for obstacles approaching from ahead but
+does not predict their paths); seeds 0-49: 14/50.
 """
 
 import collections
 
 import gymnasium as gym
+import numpy as np
 import pytest
 
 import rc_envs  # noqa: F401  (registers the IDs)
+from rc_envs.robot import maps
 from rc_envs.robot.controllers import PurePursuit, rollout
 
 ID = "rc_envs/MobileRobot-v0"
@@ -34,7 +37,43 @@ def test_pure_pursuit_success_rates_over_50_seeds():
     dynamic, d_out = success_rate(("rooms", "hall"), range(50))
     assert static >= 0.9, s_out  # measured 1.00 (50/50)
     assert s_out["collision"] <= 2, s_out  # measured 0
-    assert dynamic >= 0.1, d_out  # measured 0.20 (10/50)
+    assert dynamic >= 0.15, d_out  # measured 0.28 (14/50)
+
+
+def test_moving_obstacles_are_told_from_static_ones():
+    size, t = 12.0, 0.2
+    walls = np.array(
+        [
+            [6.0, t / 2, 6.0, t / 2],
+            [6.0, size - t / 2, 6.0, t / 2],
+            [t / 2, 6.0, t / 2, 6.0],
+            [size - t / 2, 6.0, t / 2, 6.0],
+        ]
+    )
+    # A cylinder patrolling towards the robot along its line of sight, starting 2.5 m ahead.
+    mover = np.array([[5.5, 6.0, 4.0, 6.0, 0.3, 0.6, 0.0]])
+    layout = maps.custom_layout(walls, [3.0, 6.0], [3.0, 10.0], size=size, movers=mover)
+    env = gym.make(ID, map_size=size)
+    policy = PurePursuit.for_env(env)
+    obs, _ = env.reset(seed=0, options={"layout": layout})
+    b = policy.n_beams
+    for _ in range(10):
+        obs, *_ = env.step(np.zeros(2))
+        moving = policy._moving(obs[:b] * 8.0, obs[b : 2 * b] * 8.0, 0.0, 0.0)
+        near = obs[:b] * 8.0 < policy.yield_distance
+        assert not (moving & ~near).any()
+    assert moving[0]  # straight ahead, 1.6 m away, closing at 0.6 m/s
+    assert moving.sum() <= 5  # only the beams on the cylinder; walls did not move
+    # Static surfaces seen while the robot drives and turns do not count as moving.
+    env.reset(
+        seed=0, options={"layout": maps.custom_layout(walls, [3.0, 6.0], [3.0, 10.0], size=size)}
+    )
+    obs, *_ = env.step(np.array([1.0, 0.5]))
+    obs, *_ = env.step(np.array([0.0, 0.0]))
+    moving = policy._moving(
+        obs[:b] * 8.0, obs[b : 2 * b] * 8.0, obs[2 * b + 2] * 1.5, obs[2 * b + 3] * 1.5
+    )
+    assert not moving.any()
 
 
 def test_controller_follows_the_env_layout():
