@@ -275,3 +275,21 @@ def test_render_returns_rgb_frames():
     env.step([1.0, 0.0])
     assert env.render().shape == (80, 96, 3)
     env.close()
+
+
+def test_registration_is_idempotent():
+    from rc_envs.robot import ENV_ID, register_robot_envs
+
+    before = gym.spec(ENV_ID)
+    register_robot_envs()
+    register_robot_envs()
+    assert gym.spec(ENV_ID) is before
+
+
+def test_check_env_with_rendering():
+    env = gym.make(ID, render_mode="rgb_array", width=64, height=64).unwrapped
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env)
+    assert not [str(w.message) for w in caught]
+    env.close()
