@@ -236,6 +236,8 @@ class MobileRobotEnv(gym.Env):
         if len(self._movers):
             self.world.set_movers(maps.mover_positions(self._movers, self._phase))
         self.world.forward()
+        if self.world.in_contact():
+            raise ValueError(f"the start {layout.start.tolist()} touches a wall or obstacle")
         self._v = self._w = 0.0
         self._steps = 0
         x, y, yaw = self.world.data.qpos[:3]

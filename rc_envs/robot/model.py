@@ -161,7 +161,6 @@ class RobotWorld:
         )
         self.robot_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "robot")
         self.robot_geom = gid("robot")
-        self.n_movers = 0
         # The broadphase filters whole bodies by the OR of their geoms' bits, fixed at compile time
         # while every pool geom was still switched off: switch the pools' bodies on.
         for body in {0, *m.geom_bodyid[self.mover_geom_ids].tolist()}:
@@ -190,7 +189,6 @@ class RobotWorld:
         self._fill_cylinders(
             self.mover_geom_ids, np.zeros((len(mov), 2)), mov[:, 4], OBSTACLE_HEIGHT / 2, False
         )
-        self.n_movers = len(mov)
         mujoco.mj_resetData(m, d)
         d.mocap_pos[:, 2] = HIDDEN_Z
         d.mocap_pos[self.mover_mocap_ids[: len(mov)], 2] = 0.0

@@ -238,6 +238,17 @@ def test_bad_input_fails_loudly():
         gym.make(ID, colour="red")
     with pytest.raises(RuntimeError, match="reset"):
         MobileRobotEnv().step(np.zeros(2))
+    with pytest.raises(ValueError, match="min_goal_distance"):
+        gym.make(ID, min_goal_distance=100.0)
+    with pytest.raises(ValueError, match="n_static"):
+        gym.make(ID, n_static=1000)
+    blocked = room([3.0, 6.0], [9.0, 6.0], boxes=np.array([[3.2, 6.0, 0.3, 0.3]]))
+    with pytest.raises(ValueError, match="touches"):
+        make().reset(seed=0, options={"layout": blocked})
+    with pytest.raises(ValueError, match="size"):
+        gym.make(ID).reset(seed=0, options={"layout": blocked})  # a 12 m layout, a 16 m model
+    with pytest.raises(ValueError, match="unknown map kind"):
+        gym.make(ID).reset(seed=0, options={"kind": "maze"})
 
 
 def test_out_of_range_actions_are_clipped():
