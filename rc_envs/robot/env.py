@@ -173,7 +173,12 @@ class MobileRobotEnv(gym.Env):
         if not (math.isfinite(goal_radius) and goal_radius > 0.0):
             raise ValueError(f"goal_radius must be a positive finite number, got {goal_radius!r}")
         spacing = self.map_config.path_spacing
-        self._stride = max(1, round(float(waypoint_spacing) / spacing))
+        stride = round(float(waypoint_spacing) / spacing) if math.isfinite(waypoint_spacing) else 0
+        if stride < 1 or not math.isclose(stride * spacing, waypoint_spacing):
+            raise ValueError(
+                f"waypoint_spacing must be a positive multiple of {spacing} m, got {waypoint_spacing!r}"
+            )
+        self._stride = stride
         self.goal_radius = float(goal_radius)
         self.time_limit = time_limit
         self.n_waypoints = n_waypoints

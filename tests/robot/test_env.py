@@ -242,6 +242,8 @@ def test_bad_input_fails_loudly():
         gym.make(ID, min_goal_distance=100.0)
     with pytest.raises(ValueError, match="n_static"):
         gym.make(ID, n_static=1000)
+    with pytest.raises(ValueError, match="waypoint_spacing"):
+        gym.make(ID, waypoint_spacing=0.3)
     blocked = room([3.0, 6.0], [9.0, 6.0], boxes=np.array([[3.2, 6.0, 0.3, 0.3]]))
     with pytest.raises(ValueError, match="touches"):
         make().reset(seed=0, options={"layout": blocked})
