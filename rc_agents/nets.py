@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 
@@ -53,7 +54,7 @@ class EnsembleMLP(nn.Module):
                 w, b = w.detach(), b.detach()
             h = torch.baddbmm(b, h, w)
             if i < last:
-                h = h.relu()
+                h = h.relu_()  # in place: baddbmm's backward needs its inputs, not its output
         return h
 
     def member(self, x: torch.Tensor, k: int, detach: bool = False) -> torch.Tensor:
@@ -66,7 +67,7 @@ class EnsembleMLP(nn.Module):
                 wk, bk = wk.detach(), bk.detach()
             h = torch.addmm(bk, h, wk)
             if i < last:
-                h = h.relu()
+                h = h.relu_()
         return h
 
 
@@ -75,7 +76,7 @@ def mlp(in_dim: int, out_dim: int, hidden: Sequence[int] = (256, 256)) -> nn.Seq
     dims = [in_dim, *hidden]
     layers: list[nn.Module] = []
     for d_in, d_out in zip(dims[:-1], dims[1:], strict=True):
-        layers += [nn.Linear(d_in, d_out), nn.ReLU()]
+        layers += [nn.Linear(d_in, d_out), nn.ReLU(inplace=True)]
     layers.append(nn.Linear(dims[-1], out_dim))
     return nn.Sequential(*layers)
 
@@ -86,10 +87,79 @@ def polyak(target: list[torch.Tensor], source: list[torch.Tensor], tau: float) -
         torch._foreach_lerp_(target, source, tau)
 
 
-def adam(params, lr: float) -> torch.optim.Adam:
-    """Adam with the fused kernel where this torch build offers it, else the foreach one."""
-    params = list(params)
+class FusedAdam:
+    """Adam (no weight decay, no amsgrad) as one fused kernel call per step.
+
+    The same kernel, state and arithmetic as ``torch.optim.Adam(fused=True)``
+    (``tests/agents/test_nets.py`` checks bit-equality), without its per-step Python: grouping the
+    tensors by device and dtype, hooks and the state dict lookups cost about twice the kernel at
+    2x256 sizes, and an RC-TD3 update makes 1.5 optimizer steps.
+    """
+
+    def __init__(self, params, lr: float, betas: tuple[float, float] = (0.9, 0.999), eps=1e-8):
+        self.params = list(params)
+        self.lr, self.betas, self.eps = float(lr), (float(betas[0]), float(betas[1])), float(eps)
+        self.exp_avgs = [torch.zeros_like(p) for p in self.params]
+        self.exp_avg_sqs = [torch.zeros_like(p) for p in self.params]
+        self.steps = [torch.zeros((), dtype=torch.float32) for _ in self.params]
+
+    @property
+    def step_count(self) -> int:
+        """Optimizer steps taken (0 for a fresh optimizer)."""
+        return int(self.steps[0].item())
+
+    def zero_grad(self, set_to_none: bool = True) -> None:
+        for p in self.params:
+            p.grad = None
+
+    @torch.no_grad()
+    def step(self) -> None:
+        grads = [p.grad for p in self.params]
+        torch._foreach_add_(self.steps, 1)
+        torch._fused_adam_(
+            self.params,
+            grads,
+            self.exp_avgs,
+            self.exp_avg_sqs,
+            [],
+            self.steps,
+            lr=self.lr,
+            beta1=self.betas[0],
+            beta2=self.betas[1],
+            weight_decay=0.0,
+            eps=self.eps,
+            amsgrad=False,
+            maximize=False,
+        )
+
+    def state_dict(self) -> dict:
+        return {
+            "exp_avgs": [t.clone() for t in self.exp_avgs],
+            "exp_avg_sqs": [t.clone() for t in self.exp_avg_sqs],
+            "steps": [t.clone() for t in self.steps],
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        with torch.no_grad():
+            for name in ("exp_avgs", "exp_avg_sqs", "steps"):
+                for dst, src in zip(getattr(self, name), state[name], strict=True):
+                    dst.copy_(src)
+
+
+@functools.cache
+def _fused_adam_available() -> bool:
+    """Whether this torch build has the fused CPU Adam kernel (torch >= 2.4)."""
     try:
-        return torch.optim.Adam(params, lr=lr, fused=True)
-    except (RuntimeError, TypeError):
-        return torch.optim.Adam(params, lr=lr, foreach=True)
+        p = torch.zeros(1)
+        p.grad = torch.ones(1)
+        FusedAdam([p], 1e-3).step()
+        return True
+    except (AttributeError, RuntimeError, NotImplementedError):
+        return False
+
+
+def adam(params, lr: float) -> FusedAdam | torch.optim.Adam:
+    """Adam with the fused CPU kernel (``FusedAdam``), or torch's foreach Adam where it is missing."""
+    if _fused_adam_available():
+        return FusedAdam(params, lr)
+    return torch.optim.Adam(list(params), lr=lr, foreach=True)

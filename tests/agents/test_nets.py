@@ -5,7 +5,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from rc_agents.nets import EnsembleMLP, mlp, polyak
+from rc_agents.nets import EnsembleMLP, FusedAdam, mlp, polyak
 
 
 def separate(ens: EnsembleMLP, k: int) -> nn.Sequential:
@@ -64,3 +64,23 @@ def test_polyak_is_a_lerp():
     target, source = [torch.zeros(3), torch.ones(2)], [torch.ones(3), torch.full((2,), 3.0)]
     polyak(target, source, 0.25)
     assert target[0].tolist() == [0.25] * 3 and target[1].tolist() == [1.5] * 2
+
+
+def test_fused_adam_is_bit_identical_to_torch_adam():
+    torch.manual_seed(3)
+    a = [torch.randn(4, 5, requires_grad=True), torch.randn(5, requires_grad=True)]
+    b = [p.detach().clone().requires_grad_(True) for p in a]
+    ours, ref = FusedAdam(a, lr=3e-4), torch.optim.Adam(b, lr=3e-4, fused=True)
+    for step in range(5):
+        g = [torch.randn_like(p) for p in a]
+        for p, q, gi in zip(a, b, g, strict=True):
+            p.grad, q.grad = gi.clone(), gi.clone()
+        ours.step()
+        ref.step()
+        if step == 2:  # a checkpoint round trip mid-way changes nothing
+            restored = FusedAdam(a, lr=3e-4)
+            restored.load_state_dict(ours.state_dict())
+            ours = restored
+    for p, q in zip(a, b, strict=True):
+        assert torch.equal(p, q)
+    assert ours.step_count == 5

@@ -124,11 +124,11 @@ def test_reset_weights_on_switch_resets_networks_and_optimizers_only(algo, tmp_p
     module = ALGOS[algo]
     run, agent = run_to_switch(module, tmp_path, "weights")
     before, n_buffer = snapshot(agent), len(run.buffer)
-    assert agent.critic_opt.state  # trained
+    assert agent.critic_opt.step_count > 0  # trained
     assert run.check_curriculum(agent)
     after = snapshot(agent)
     assert all(not torch.equal(before[k], after[k]) for k in before if "weight" in k)
-    assert not agent.critic_opt.state and not agent.actor_opt.state  # fresh optimizers
+    assert agent.critic_opt.step_count == agent.actor_opt.step_count == 0  # fresh optimizers
     for k, v in agent.critic_target.state_dict().items():
         assert torch.equal(v, agent.critic.state_dict()[k])
     if algo == "sac":
