@@ -7,6 +7,11 @@ An environment's reward is a weighted sum of named terms, ``r = r_b + w_c * r_c`
 
 Every term belongs to exactly one group, so ``r = terms @ spec.weights(w_c)`` and
 ``r_b = terms @ spec.base_weights()`` for the term vector ``terms`` in ``spec.terms`` order.
+
+A curriculum may also train its first phase on some constraint terms (the paper's base-reward
+subsets, App. A): ``base_constraints`` names them. They stay in the constraint group, so ``r`` is
+the same whatever the subset, and enter ``r_b`` at their full-reward weight ``w_c * constraint[k]``,
+so ``r_b`` is still a sub-sum of ``r``.
 """
 
 from __future__ import annotations
@@ -29,7 +34,7 @@ def check_weight(name: str, value: float) -> float:
     return value
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class RewardSpec:
     """Named reward terms, their split into base and constraint groups, and their weights.
 
@@ -40,6 +45,8 @@ class RewardSpec:
         w_c: the constraint weight this environment instance trains with.
         report_w_c: the fixed constraint weight results are reported with, so runs trained with
             different ``w_c`` compare directly.
+        base_constraints: constraint terms that ``r_b`` also includes, at weight
+            ``w_c * constraint[k]`` (see :meth:`with_base_terms`).
     """
 
     terms: tuple[str, ...]
@@ -47,6 +54,7 @@ class RewardSpec:
     constraint: Mapping[str, float]
     w_c: float = 1.0
     report_w_c: float = 1.0
+    base_constraints: tuple[str, ...] = ()
     _index: dict[str, int] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -68,6 +76,13 @@ class RewardSpec:
         for name, weight in {**base, **constraint}.items():
             if not math.isfinite(weight):
                 raise ValueError(f"weight of term {name!r} must be finite, got {weight!r}")
+        base_constraints = tuple(self.base_constraints)
+        stray = [name for name in base_constraints if name not in constraint]
+        if stray:
+            raise ValueError(
+                f"base_constraints {stray} are not constraint terms {sorted(constraint)}"
+            )
+        object.__setattr__(self, "base_constraints", base_constraints)
         object.__setattr__(self, "terms", terms)
         object.__setattr__(self, "base", base)
         object.__setattr__(self, "constraint", constraint)
@@ -83,34 +98,51 @@ class RewardSpec:
     def weights(self, w_c: float | None = None) -> np.ndarray:
         """Weight vector of the full reward ``r = r_b + w_c r_c`` (``w_c`` defaults to the spec's)."""
         w_c = self.w_c if w_c is None else check_weight("w_c", w_c)
-        return self.base_weights() + w_c * self.constraint_weights()
+        return self._group_weights(self.base) + w_c * self.constraint_weights()
 
-    def base_weights(self) -> np.ndarray:
-        """Weight vector of the base reward ``r_b`` (zero on constraint terms)."""
-        return np.array([self.base.get(name, 0.0) for name in self.terms], dtype=np.float64)
+    def base_weights(self, w_c: float | None = None) -> np.ndarray:
+        """Weight vector of the base reward ``r_b`` (``w_c`` defaults to the spec's).
+
+        Zero on constraint terms, except those in ``base_constraints``, which keep their
+        full-reward weight ``w_c * constraint[k]``.
+        """
+        weights = self._group_weights(self.base)
+        if self.base_constraints:
+            w_c = self.w_c if w_c is None else check_weight("w_c", w_c)
+            for name in self.base_constraints:
+                weights[self._index[name]] = w_c * self.constraint[name]
+        return weights
 
     def constraint_weights(self) -> np.ndarray:
         """Weight vector of the constraint reward ``r_c`` before ``w_c`` (zero on base terms)."""
-        return np.array([self.constraint.get(name, 0.0) for name in self.terms], dtype=np.float64)
+        return self._group_weights(self.constraint)
+
+    def _group_weights(self, group: Mapping[str, float]) -> np.ndarray:
+        return np.array([group.get(name, 0.0) for name in self.terms], dtype=np.float64)
 
     def with_w_c(self, w_c: float) -> RewardSpec:
         """A copy of this spec training with constraint weight ``w_c``."""
         return replace(self, w_c=w_c)
 
     def with_base_terms(self, names: tuple[str, ...] | list[str]) -> RewardSpec:
-        """A copy with ``names`` moved into the base group, keeping their weights.
+        """A copy whose base reward ``r_b`` also includes the constraint terms ``names``.
 
-        ``r`` at ``w_c = 1`` is unchanged by the move; ``r_b`` becomes a larger sub-sum of it.
+        The full reward ``r`` is unchanged at every ``w_c`` (the terms stay in the constraint
+        group and keep their weight ``w_c * constraint[k]``); ``r_b`` becomes a larger sub-sum of
+        it. Names already in the base group are accepted and change nothing.
         """
         unknown = set(names) - set(self.terms)
         if unknown:
             raise ValueError(f"unknown terms {sorted(unknown)}; known: {list(self.terms)}")
-        base = dict(self.base)
-        constraint = dict(self.constraint)
-        for name in names:
-            if name in constraint:
-                base[name] = constraint.pop(name)
-        return replace(self, base=base, constraint=constraint)
+        moved = tuple(name for name in self.terms if name in set(names) and name in self.constraint)
+        return replace(self, base_constraints=moved)
+
+    def __repr__(self) -> str:
+        extra = f", base_constraints={self.base_constraints!r}" if self.base_constraints else ""
+        return (
+            f"RewardSpec(terms={self.terms!r}, base={self.base!r}, constraint={self.constraint!r}, "
+            f"w_c={self.w_c!r}, report_w_c={self.report_w_c!r}{extra})"
+        )
 
     def term_vector(self, reward_terms: Mapping[str, float]) -> np.ndarray:
         """The terms of one step, ``{name: value}``, as a float64 vector in ``terms`` order."""

@@ -61,14 +61,23 @@ def test_weights_rejects_negative_w_c():
         robot_like_spec().weights(-1.0)
 
 
-def test_with_base_terms_keeps_full_reward_and_grows_base():
-    spec = robot_like_spec(w_c=1.0)
-    moved = spec.with_base_terms(["velocity"])
-    assert moved.base == {"goal": 1.0, "progress": 0.25, "velocity": 1.0}
-    assert "velocity" not in moved.constraint
-    np.testing.assert_array_equal(moved.weights(1.0), spec.weights(1.0))
+@pytest.mark.parametrize("w_c", [0.0, 0.37, 1.0, 2.5])
+def test_with_base_terms_keeps_full_reward_and_grows_base(w_c):
+    spec = robot_like_spec(w_c=w_c)
+    moved = spec.with_base_terms(["velocity", "goal"])
+    assert moved.base_constraints == ("velocity",)
+    assert moved.base == spec.base and moved.constraint == spec.constraint
+    np.testing.assert_array_equal(moved.weights(), spec.weights())
+    np.testing.assert_array_equal(moved.weights(0.1), spec.weights(0.1))
+    np.testing.assert_array_equal(moved.base_weights(), [1.0, 0.25, w_c, 0.0, 0.0])
+    # r_b stays a sub-sum of r: every base weight is the term's weight in r (or zero).
+    base, full = moved.base_weights(), moved.weights()
+    assert np.all((base == 0.0) | (base == full))
+    assert "base_constraints=('velocity',)" in repr(moved)
     with pytest.raises(ValueError, match="speed"):
         spec.with_base_terms(["speed"])
+    with pytest.raises(ValueError, match="goal"):
+        RewardSpec(("goal", "path"), {"goal": 1}, {"path": 1}, base_constraints=("goal",))
 
 
 def test_term_matrix_accepts_step_and_vector_env_infos():

@@ -81,8 +81,10 @@ class MobileRobotEnv(gym.Env):
       reference path. (The paper prints clip(|d|/d_max, -1, 1), which rewards leaving the path; we
       use the sign and range its text and figure describe.) Constraint, weight 1.
 
-    ``base_terms`` moves constraint terms into the base group keeping their weights (paper
-    appendix): ``gp`` (default), ``gpv`` (+velocity), ``gpa`` (+action), ``gpx`` (+path), ``full``.
+    ``base_terms`` adds constraint terms to the base reward r_b at their full-reward weight w_c
+    (paper appendix; ``reward_spec.base_constraints``), so r is the same for every subset and r_b
+    stays a sub-sum of it: ``gp`` (default), ``gpv`` (+velocity), ``gpa`` (+action), ``gpx``
+    (+path), ``full``.
     ``env.unwrapped.reward_spec`` holds the grouping; results are reported at ``w_c = 0.1``.
 
     ## Starting State

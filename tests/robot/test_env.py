@@ -206,7 +206,7 @@ def test_same_seed_same_actions_same_trajectory():
 def test_reward_is_exactly_terms_at_weights(base_terms):
     env = gym.make(ID, w_c=0.37, base_terms=base_terms)
     spec = env.unwrapped.reward_spec
-    assert set(spec.base) >= {"goal", "progress"}
+    assert spec.base == {"goal": 1.0, "progress": 0.25}
     rng = np.random.default_rng(1)
     env.reset(seed=5)
     for _ in range(400):
@@ -214,8 +214,8 @@ def test_reward_is_exactly_terms_at_weights(base_terms):
         assert r == spec.term_vector(info["reward_terms"]) @ spec.weights(0.37)
         if term or trunc:
             env.reset()
-    # Moving terms into the base group keeps their weights: at w_c = 1 the reward is unchanged.
-    a, b = gym.make(ID, w_c=1.0, base_terms=base_terms), gym.make(ID, w_c=1.0)
+    # A base-reward subset changes r_b only: the reward is the same as with the default subset.
+    a, b = gym.make(ID, w_c=0.37, base_terms=base_terms), gym.make(ID, w_c=0.37)
     a.reset(seed=5)
     b.reset(seed=5)
     for _ in range(50):

@@ -67,9 +67,12 @@ def test_spec_groups_and_weights():
     ],
 )
 def test_base_subsets_keep_weights(subset, moved):
-    s = rewards.spec(w_c=1.0, base_terms=subset)
-    assert set(s.base) == {"goal", "progress"} | moved
-    np.testing.assert_array_equal(s.weights(1.0), rewards.spec(w_c=1.0).weights(1.0))
+    s = rewards.spec(w_c=0.4, base_terms=subset)
+    assert set(s.base_constraints) == moved
+    np.testing.assert_array_equal(s.weights(), rewards.spec(w_c=0.4).weights())
+    np.testing.assert_array_equal(s.weights(0.1), rewards.spec(w_c=0.4).weights(0.1))
+    expected = [1.0, 0.25] + [0.4 if name in moved else 0.0 for name in s.terms[2:]]
+    np.testing.assert_array_equal(s.base_weights(), expected)
 
 
 def test_unknown_subset_is_named():
