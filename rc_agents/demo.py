@@ -1,11 +1,12 @@
 """``make demo``: a short RC-TD3 run with the automatic reward curriculum, then its learning curve.
 
-    python -m rc_agents.demo                      # cartpole-swingup, 20k steps, a minute or two on a CPU
-    python -m rc_agents.demo --total-timesteps 50000 --env-id rc_envs/finger-spin-v0
+    python -m rc_agents.demo                      # cartpole-swingup, 30k steps, ~2 minutes on a CPU
+    python -m rc_agents.demo --total-timesteps 100000 --switch-threshold -50 --switch-patience 20
 
-Trains RC-TD3 with the paper's settings except a shorter switch patience (m = 3 instead of 20, so
-the switch happens within the short budget), prints the switch step and the per-term returns, and
-writes ``learning_curve.png`` (episode returns over steps, switch marked) into the run directory.
+Trains RC-TD3 with the paper's settings except the switch rule, scaled down to the short budget:
+Gamma = -1.5 and m = 3 instead of the paper's -50 and 20 (on DM Control the fit loss -Q1 only
+reaches -50 after a few hundred thousand steps). Prints the switch step and the per-term returns
+and writes ``learning_curve.png`` (episode returns over steps, switch marked) into the run directory.
 """
 
 from __future__ import annotations
@@ -24,12 +25,16 @@ class DemoArgs:
 
     env_id: str = "rc_envs/cartpole-swingup-v0"
     """a DM Control ID of rc_envs (any env with a RewardSpec works)."""
-    total_timesteps: int = 20_000
+    w_c: float | None = None
+    """constraint weight of the env (default: the env's own, 1.0 on DM Control)."""
+    total_timesteps: int = 30_000
     """environment steps of the run."""
     learning_starts: int = 5_000
     """random-action warm-up steps."""
+    switch_threshold: float = -1.5
+    """Gamma of the automatic switch (the paper uses -50 over runs of millions of steps)."""
     switch_patience: int = 3
-    """m of the automatic switch (the paper uses 20 over runs of millions of steps)."""
+    """m of the automatic switch (the paper uses 20)."""
     seed: int = 1
     """run seed."""
     runs_dir: str = "runs"
@@ -80,8 +85,10 @@ def main(demo: DemoArgs) -> dict:
     name = f"demo__{demo.env_id.replace('/', '_')}__{demo.seed}__{int(time.time())}"
     args = rc_td3.Args(
         env_id=demo.env_id,
+        w_c=demo.w_c,
         total_timesteps=demo.total_timesteps,
         learning_starts=demo.learning_starts,
+        switch_threshold=demo.switch_threshold,
         switch_patience=demo.switch_patience,
         seed=demo.seed,
         eval_every=0,

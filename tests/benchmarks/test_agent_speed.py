@@ -355,3 +355,38 @@ def test_speed_ratios():
         assert row["vs_sb3"] >= 2.0, (name, row)
         assert row["vs_cleanrl"] >= 1.3, (name, row)
         assert row["reweight_overhead_pct"] <= 2.0, (name, row)
+
+
+def profile_breakdown(algo: str, obs_dim: int = 17, act_dim: int = 6, steps: int = STEPS) -> None:
+    """Print where an update's time goes (``torch.profiler``, self CPU time by op category)."""
+    from torch.profiler import ProfilerActivity, profile
+
+    torch.set_num_threads(THREADS)
+    run = ours(algo, obs_dim, act_dim)
+    run()
+    with profile(activities=[ProfilerActivity.CPU]) as prof:
+        run()
+    categories = {
+        "matrix products": ("aten::mm", "aten::addmm", "aten::bmm", "aten::baddbmm"),
+        "fused Adam kernel": ("aten::_fused_adam_",),
+        "ReLU fwd + bwd": ("aten::relu_", "aten::clamp_min_", "aten::threshold_backward"),
+        "Polyak lerp_": ("aten::lerp_",),
+    }
+    events = prof.key_averages()
+    total = sum(e.self_cpu_time_total for e in events)
+    n_ops = sum(e.count for e in events)
+    print(
+        f"{algo} obs {obs_dim} act {act_dim}, {THREADS} thread(s): "
+        f"{total / steps:.0f} us profiled self time and {n_ops / steps:.0f} ops per update"
+    )
+    rest = total
+    for name, ops in categories.items():
+        t = sum(e.self_cpu_time_total for e in events if e.key in ops)
+        rest -= t
+        print(f"  {name:<18} {t / steps:7.0f} us  {100 * t / total:4.0f} %")
+    print(f"  {'everything else':<18} {rest / steps:7.0f} us  {100 * rest / total:4.0f} %")
+
+
+if __name__ == "__main__":  # python tests/benchmarks/test_agent_speed.py
+    for _algo in ("td3", "sac"):
+        profile_breakdown(_algo)
