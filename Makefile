@@ -23,7 +23,7 @@ $(VENV)/.installed: pyproject.toml Makefile
 	touch $@
 
 demo: venv
-	$(PY) -m rc_envs.demo
+	$(PY) -m rc_agents.demo
 
 # pytest exits 5 when it collects nothing: an empty selection must not pass.
 test: venv

@@ -47,15 +47,22 @@ class Crash(Exception):
     pass
 
 
-@pytest.mark.parametrize("algo", ["td3", "sac"])
-def test_checkpoint_then_resume_equals_an_uninterrupted_run(algo, tmp_path, monkeypatch):
+@pytest.mark.parametrize(
+    "algo, env_id",
+    [("td3", PENDULUM), ("sac", PENDULUM), ("td3", "rc_envs/cartpole-swingup-v0")],
+    ids=["td3-pendulum", "sac-pendulum", "td3-dmc"],
+)
+def test_checkpoint_then_resume_equals_an_uninterrupted_run(algo, env_id, tmp_path, monkeypatch):
     module = ALGOS[algo]
-    module.main(tiny(module, tmp_path, run_name="full", checkpoint_every=3))
+    module.main(tiny(module, tmp_path, run_name="full", checkpoint_every=3, env_id=env_id))
     full = read_metrics(tmp_path / "full")
     assert any(r["kind"] == "switch" for r in full)  # the curriculum state matters after resume
     assert any(r["kind"] == "eval" for r in full)
+    if env_id == PENDULUM:  # 200-step episodes: iteration boundaries fall mid-episode
+        assert sum(r["kind"] == "episode" for r in full) == 4
 
-    # Crash after iteration 5: the checkpoint is from iteration 3 (mid-episode: 450 = 2.25 x 200),
+    # Crash after iteration 5: the checkpoint is from iteration 3 (mid-episode: step 450 of a 200-
+    # or 1000-step episode),
     # so iterations 4-5 were logged but must be dropped and redone on resume.
     original = Session.end_iteration
 
@@ -66,7 +73,7 @@ def test_checkpoint_then_resume_equals_an_uninterrupted_run(algo, tmp_path, monk
 
     monkeypatch.setattr(Session, "end_iteration", crashing)
     with pytest.raises(Crash):
-        module.main(tiny(module, tmp_path, run_name="part", checkpoint_every=3))
+        module.main(tiny(module, tmp_path, run_name="part", checkpoint_every=3, env_id=env_id))
     partial = read_metrics(tmp_path / "part")
     assert deterministic(partial) == deterministic(full[: len(partial)])  # same seed, same metrics
     monkeypatch.setattr(Session, "end_iteration", original)
