@@ -49,8 +49,13 @@ class Crash(Exception):
 
 @pytest.mark.parametrize(
     "algo, env_id",
-    [("td3", PENDULUM), ("sac", PENDULUM), ("td3", "rc_envs/cartpole-swingup-v0")],
-    ids=["td3-pendulum", "sac-pendulum", "td3-dmc"],
+    [
+        ("td3", PENDULUM),
+        ("sac", PENDULUM),
+        ("td3", "rc_envs/cartpole-swingup-v0"),
+        ("sac", "rc_envs/MobileRobot-v0"),
+    ],
+    ids=["td3-pendulum", "sac-pendulum", "td3-dmc", "sac-robot"],
 )
 def test_checkpoint_then_resume_equals_an_uninterrupted_run(algo, env_id, tmp_path, monkeypatch):
     module = ALGOS[algo]
