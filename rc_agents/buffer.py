@@ -104,10 +104,6 @@ class TermReplayBuffer:
         self.n_valid += 1
         self.open_row = -1 if done else nxt
 
-    def end_episode(self) -> None:
-        """Close the current chain without a transition (e.g. an episode abandoned mid-way)."""
-        self.open_row = -1
-
     def clear(self) -> None:
         """Forget every stored transition (the ``reset_on_switch=buffer`` ablation)."""
         self.valid[:] = False

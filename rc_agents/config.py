@@ -42,7 +42,7 @@ class TrainArgs:
     tau: float = 0.005
     """Polyak step of the target networks (the paper's tau_targ = 0.995 is 1 - tau)."""
     gamma: float | None = None
-    """discount factor (default per family: see the algorithm's docstring)."""
+    """discount factor (default per family: see the description above)."""
     curriculum: Literal["auto", "static", "off"] = "auto"
     """reward curriculum: auto switch, static switch at --switch-step, or off (full reward)."""
     switch_threshold: float | None = None
@@ -161,7 +161,8 @@ def cli(main: Callable[[Any], Any], args_type: type) -> None:
 
     from rc_agents.envs import EnvError
 
-    args = tyro.cli(args_type)
+    # The agent module's docstring (usage, per-family defaults) is the --help description.
+    args = tyro.cli(args_type, description=sys.modules[main.__module__].__doc__)
     try:
         main(args)
     except (ConfigError, EnvError) as e:

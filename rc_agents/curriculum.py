@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 import torch
 
 from rc_envs.spec import RewardSpec
@@ -112,19 +111,3 @@ class RewardCurriculum:
         self.below = int(state["below"])
         self.switch_step = state["switch_step"]
         self.last_fit_loss = state["last_fit_loss"]
-
-    def describe(self) -> dict:
-        """Settings and state for logs."""
-        return {
-            "mode": self.mode,
-            "threshold": self.threshold,
-            "patience": self.patience,
-            "static_step": self.static_step,
-            "reset_on_switch": self.reset_on_switch,
-            **self.state_dict(),
-        }
-
-
-def as_numpy(weights: torch.Tensor) -> np.ndarray:
-    """Weights as a float64 numpy vector (for logging returns at the curriculum's weights)."""
-    return weights.detach().cpu().double().numpy()
