@@ -3,7 +3,8 @@
 Every variant does the same work per gradient step: sample a batch of 128 from its replay buffer,
 update twin critics and the actor (2x256 ReLU MLPs, Adam 3e-4), Polyak-average the targets; TD3
 with policy delay 2, SAC with the actor and alpha every step. Shapes obs 17 / act 6 (cheetah-like)
-and obs 178 / act 2 (the mobile robot). One round = ``STEPS`` gradient steps; the best round counts.
+and obs 178 / act 2 (the mobile robot). One round = ``STEPS`` (100) gradient steps; the best of ``ROUNDS`` (15) counts: many short rounds
+make the minimum robust to other jobs on a shared machine.
 
 ``test_speed_ratios`` (last in the file) turns the best rounds into ratios, prints them, writes them
 to ``.benchmarks/agent_speed_ratios.json`` and checks the targets >= 1.3x CleanRL-style and
@@ -34,8 +35,8 @@ pytestmark = pytest.mark.benchmark
 
 THREADS = int(os.environ.get("RC_BENCH_THREADS", "1"))
 SHAPES = [(17, 6), (178, 2)]
-STEPS = 200
-ROUNDS = 5
+STEPS = 100
+ROUNDS = 15
 FILL = 20_000
 BATCH = 128
 best_seconds: dict[tuple[str, str, int], float] = {}
@@ -99,7 +100,7 @@ def ours(algo: str, obs_dim: int, act_dim: int, reweight: bool = True):
             if reweight:  # the real loop: phase weights from the curriculum, r = terms @ w
                 agent.update(batch, curriculum.weights())
             else:  # a plain agent: a stored scalar reward column, no curriculum
-                reward = batch["terms"][:, 0]
+                reward = batch["terms"][:, 0].contiguous()
                 agent.update_on_reward(
                     batch["obs"], batch["actions"], reward, batch["terminated"], batch["next_obs"]
                 )
