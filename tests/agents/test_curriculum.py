@@ -89,3 +89,18 @@ def test_state_roundtrip():
 def test_bad_settings_raise(kwargs, match):
     with pytest.raises(ValueError, match=match):
         RewardCurriculum(SPEC, **kwargs)
+
+
+def test_base_reward_subsets_enter_phase_0_at_their_full_reward_weight():
+    """The robot's base-reward subsets (paper App. A): r_b also holds some constraint terms."""
+    spec = RewardSpec(
+        terms=("goal", "progress", "velocity", "action"),
+        base={"goal": 1.0, "progress": 0.25},
+        constraint={"velocity": 1.0, "action": 1.0},
+        w_c=0.2,
+        base_constraints=("velocity",),
+    )
+    c = RewardCurriculum(spec, mode="static", switch_step=0)
+    assert c.weights().tolist() == pytest.approx([1.0, 0.25, 0.2, 0.0])
+    c.observe(0, None)
+    assert c.weights().tolist() == pytest.approx([1.0, 0.25, 0.2, 0.2])
