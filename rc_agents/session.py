@@ -186,6 +186,7 @@ class Session:
                     "constraint": dict(self.spec.constraint),
                     "w_c": self.spec.w_c,
                     "report_w_c": self.spec.report_w_c,
+                    "base_constraints": list(self.spec.base_constraints),
                 },
                 "obs_dim": self.obs_dim,
                 "action_dim": self.action_dim,
