@@ -99,12 +99,16 @@ def astar(
     if wall[s] or wall[g]:
         return None
     gy, gx = divmod(g, stride)
-    straight = (1, -1, stride, -stride)
-    diagonal = (
-        (stride + 1, stride, 1),
-        (stride - 1, stride, -1),
-        (-stride + 1, -stride, 1),
-        (-stride - 1, -stride, -1),
+    # (offset, cost, the two cells a diagonal passes between; a straight move names its own target)
+    moves = (
+        (1, 1.0, 1, 1),
+        (-1, 1.0, -1, -1),
+        (stride, 1.0, stride, stride),
+        (-stride, 1.0, -stride, -stride),
+        (stride + 1, SQRT2, stride, 1),
+        (stride - 1, SQRT2, stride, -1),
+        (-stride + 1, SQRT2, -stride, 1),
+        (-stride - 1, SQRT2, -stride, -1),
     )
     inf = math.inf
     cost = [inf] * len(wall)
@@ -123,23 +127,11 @@ def astar(
             break
         closed[u] = 1
         cu = cost[u]
-        for step in straight:
-            v = u + step
-            if wall[v] or closed[v]:
-                continue
-            c = cu + 1.0
-            if c < cost[v]:
-                cost[v] = c
-                parent[v] = u
-                vy, vx = divmod(v, stride)
-                dx, dy = abs(vx - gx), abs(vy - gy)
-                push(heap, (c + dx + dy + k * (dx if dx < dy else dy), count, v))
-                count += 1
-        for step, a, b in diagonal:
+        for step, move_cost, a, b in moves:
             v = u + step
             if wall[v] or closed[v] or wall[u + a] or wall[u + b]:
                 continue
-            c = cu + SQRT2
+            c = cu + move_cost
             if c < cost[v]:
                 cost[v] = c
                 parent[v] = u
