@@ -22,6 +22,9 @@ def clip_action(action: object, low: np.ndarray, high: np.ndarray) -> np.ndarray
     return np.minimum(np.maximum(a, low), high)
 
 
+_FLOAT_DTYPES = (np.dtype(np.float32), np.dtype(np.float64))
+
+
 def clip_unit_action(action: object, shape: tuple[int, ...]) -> tuple[np.ndarray, float]:
     """Check and clip an action of a ``[-1, 1]^d`` Box; return it with its L1 norm ``sum |a_i|``.
 
@@ -32,7 +35,7 @@ def clip_unit_action(action: object, shape: tuple[int, ...]) -> tuple[np.ndarray
     ``np.abs(clipped).sum()`` in float64 bit for bit.
     """
     a = np.asarray(action)
-    if a.dtype != np.float64 and a.dtype != np.float32:
+    if a.dtype not in _FLOAT_DTYPES:
         a = a.astype(np.float64)
     if a.shape != shape:
         raise ValueError(f"action must have shape {shape}, got shape {a.shape}: {action!r}")
@@ -40,7 +43,7 @@ def clip_unit_action(action: object, shape: tuple[int, ...]) -> tuple[np.ndarray
     norm = sum(map(abs, values))  # NaN or inf anywhere makes it non-finite
     if not math.isfinite(norm) and not np.isfinite(a).all():
         raise ValueError(f"action must be finite, got {action!r}")
-    if max(map(abs, values)) <= 1.0:
+    if min(values) >= -1.0 and max(values) <= 1.0:
         return a, norm
     a = np.clip(a, -1.0, 1.0)
     return a, sum(map(abs, a.ravel().tolist()))
