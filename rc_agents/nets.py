@@ -81,6 +81,13 @@ def mlp(in_dim: int, out_dim: int, hidden: Sequence[int] = (256, 256)) -> nn.Seq
     return nn.Sequential(*layers)
 
 
+def reset_linear_layers(module: nn.Module) -> None:
+    """Re-initialise every ``nn.Linear`` inside ``module`` with its own default initialisation."""
+    for m in module.modules():
+        if isinstance(m, nn.Linear):
+            m.reset_parameters()
+
+
 def polyak(target: list[torch.Tensor], source: list[torch.Tensor], tau: float) -> None:
     """``target <- (1 - tau) target + tau source`` for all tensors in one foreach op."""
     with torch.no_grad():

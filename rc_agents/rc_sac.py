@@ -26,7 +26,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from rc_agents.config import ConfigError, TrainArgs, cli
-from rc_agents.nets import EnsembleMLP, adam, mlp, polyak
+from rc_agents.nets import EnsembleMLP, adam, mlp, polyak, reset_linear_layers
 from rc_agents.session import Session
 
 
@@ -214,9 +214,7 @@ class RCSAC:
 
     def reset_parameters(self) -> None:
         """Fresh networks, target, temperature and optimizers (the paper's weight-reset ablation)."""
-        for m in self.actor.modules():
-            if isinstance(m, nn.Linear):
-                m.reset_parameters()
+        reset_linear_layers(self.actor)
         self.critic.reset_parameters()
         self.critic_target.load_state_dict(self.critic.state_dict())
         with torch.no_grad():

@@ -24,7 +24,7 @@ import torch
 from torch import nn
 
 from rc_agents.config import ConfigError, TrainArgs, cli
-from rc_agents.nets import EnsembleMLP, adam, mlp, polyak
+from rc_agents.nets import EnsembleMLP, adam, mlp, polyak, reset_linear_layers
 from rc_agents.session import Session
 
 
@@ -178,9 +178,7 @@ class RCTD3:
 
     def reset_parameters(self) -> None:
         """Fresh networks, targets and optimizers (the paper's weight-reset ablation)."""
-        for m in self.actor.modules():
-            if isinstance(m, nn.Linear):
-                m.reset_parameters()
+        reset_linear_layers(self.actor)
         self.critic.reset_parameters()
         self.actor_target.load_state_dict(self.actor.state_dict())
         self.critic_target.load_state_dict(self.critic.state_dict())
