@@ -1,4 +1,5 @@
-"""Network pieces shared by RC-TD3 and RC-SAC: the twin critic as one batched network, Polyak updates."""
+"""Network pieces shared by RC-TD3 and RC-SAC: batched MLPs with a hand-written backward pass,
+fused Adam, Polyak updates."""
 
 from __future__ import annotations
 
@@ -11,12 +12,14 @@ from torch import nn
 
 
 class EnsembleMLP(nn.Module):
-    """``n`` independent ReLU MLPs evaluated as one batched network.
+    """``n`` independent ReLU MLPs evaluated as one batched network, with a hand-written backward.
 
     Layer ``l`` of member ``k`` is ``h @ weight[l][k] + bias[l][k]``; all members run in one
-    ``baddbmm`` per layer instead of ``n`` separate ``addmm`` calls (TD3/SAC's twin critics cost about
-    the op count of one). Each member is initialised exactly like a stack of ``nn.Linear`` layers, and
-    ``forward`` equals evaluating the members one by one (``tests/agents/test_nets.py``).
+    ``baddbmm`` per layer (TD3/SAC's twin critics cost about the op count of one; the actors are
+    ``n = 1``). Autograd is not involved: ``forward_cached`` keeps every layer's input and
+    ``backward`` computes the gradients autograd would, with about a third of the ops and no graph
+    bookkeeping. Each member is initialised exactly like a stack of ``nn.Linear`` layers; outputs and
+    gradients equal those of separate ``nn.Linear`` MLPs (``tests/agents/test_nets.py``).
     """
 
     def __init__(self, n: int, in_dim: int, hidden: Sequence[int] = (256, 256), out_dim: int = 1):
@@ -40,52 +43,77 @@ class EnsembleMLP(nn.Module):
                     bound = 1.0 / math.sqrt(w.shape[1])
                     nn.init.uniform_(b[k], -bound, bound)
 
-    def forward(self, x: torch.Tensor, detach: bool = False) -> torch.Tensor:
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
         """Outputs of every member, shape ``(n, batch, out_dim)``, for an input ``x`` of shape
-        ``(batch, in_dim)`` shared by all members.
+        ``(batch, in_dim)`` shared by all members (or ``(n, batch, in_dim)``, one per member)."""
+        return self.forward_cached(x)[0]
 
-        ``detach=True`` evaluates with the parameters detached: gradients reach ``x`` only, which is
-        what an actor loss needs (the critic's weight gradients would be discarded anyway).
+    def forward_cached(
+        self, x: torch.Tensor, member: int | None = None
+    ) -> tuple[torch.Tensor, list[torch.Tensor]]:
+        """``forward`` plus the cache ``backward`` needs (every layer's input), without autograd.
+
+        ``member=k`` evaluates member ``k`` alone (output shape ``(1, batch, out_dim)``).
         """
-        last = len(self.weights) - 1
-        h = x.expand(self.n, *x.shape)
-        for i, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
-            if detach:
-                w, b = w.detach(), b.detach()
-            h = torch.baddbmm(b, h, w)
-            if i < last:
-                h = h.relu_()  # in place: baddbmm's backward needs its inputs, not its output
-        return h
+        with torch.no_grad():
+            layers = self._layers(member)
+            n = layers[0][0].shape[0]
+            h = x.expand(n, *x.shape) if x.dim() == 2 else x
+            cache = []
+            for i, (w, b) in enumerate(layers):
+                cache.append(h)
+                h = torch.baddbmm(b, h, w)
+                if i < len(layers) - 1:
+                    h = h.relu_()  # in place: the next layer's input is also the ReLU's mask
+            return h, cache
 
-    def member(self, x: torch.Tensor, k: int, detach: bool = False) -> torch.Tensor:
-        """Output of member ``k`` alone, shape ``(batch, out_dim)`` (TD3's actor loss needs Q1 only)."""
-        last = len(self.weights) - 1
-        h = x
-        for i, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
-            wk, bk = w[k], b[k]
-            if detach:
-                wk, bk = wk.detach(), bk.detach()
-            h = torch.addmm(bk, h, wk)
-            if i < last:
-                h = h.relu_()
-        return h
+    def backward(
+        self,
+        cache: list[torch.Tensor],
+        grad_out: torch.Tensor,
+        member: int | None = None,
+        weight_grads: bool = True,
+        input_columns: slice | None = None,
+    ) -> torch.Tensor | None:
+        """Backpropagate ``grad_out`` (d loss / d output, shape of the output) through the network.
+
+        The same gradients autograd computes (``tests/agents/test_nets.py``), with no graph: about a
+        third of the ops and no per-node bookkeeping. ``weight_grads=True`` writes d loss / d theta
+        into every parameter's ``.grad`` (replacing, not accumulating); ``False`` treats the weights
+        as constants, as an actor loss through the critic needs. ``input_columns`` selects the
+        input columns whose gradient is returned (shape ``(n, batch, columns)``); ``None`` returns
+        nothing and skips the first layer's input gradient.
+        """
+        if weight_grads and member is not None:
+            raise ValueError("weight gradients are written for all members; pass member=None")
+        with torch.no_grad():
+            layers = self._layers(member)
+            params = list(zip(self.weights, self.biases, strict=True))
+            g = grad_out
+            for i in range(len(layers) - 1, -1, -1):
+                w, _ = layers[i]
+                if i < len(layers) - 1:
+                    g = torch.ops.aten.threshold_backward(g, cache[i + 1], 0)  # ReLU
+                if weight_grads:
+                    w_param, b_param = params[i]
+                    w_param.grad = _into(w_param.grad, torch.bmm, cache[i].transpose(1, 2), g)
+                    b_param.grad = _into(b_param.grad, torch.sum, g, 1, keepdim=True)
+                if i > 0:
+                    g = torch.bmm(g, w.transpose(1, 2))
+                elif input_columns is not None:
+                    return torch.bmm(g, w[:, input_columns].transpose(1, 2))
+            return None
+
+    def _layers(self, member: int | None) -> list[tuple[torch.Tensor, torch.Tensor]]:
+        pairs = zip(self.weights, self.biases, strict=True)
+        if member is None:
+            return list(pairs)
+        return [(w[member : member + 1], b[member : member + 1]) for w, b in pairs]
 
 
-def mlp(in_dim: int, out_dim: int, hidden: Sequence[int] = (256, 256)) -> nn.Sequential:
-    """A ReLU MLP of ``nn.Linear`` layers (the paper's 2x256)."""
-    dims = [in_dim, *hidden]
-    layers: list[nn.Module] = []
-    for d_in, d_out in zip(dims[:-1], dims[1:], strict=True):
-        layers += [nn.Linear(d_in, d_out), nn.ReLU(inplace=True)]
-    layers.append(nn.Linear(dims[-1], out_dim))
-    return nn.Sequential(*layers)
-
-
-def reset_linear_layers(module: nn.Module) -> None:
-    """Re-initialise every ``nn.Linear`` inside ``module`` with its own default initialisation."""
-    for m in module.modules():
-        if isinstance(m, nn.Linear):
-            m.reset_parameters()
+def _into(out: torch.Tensor | None, op, *args, **kwargs) -> torch.Tensor:
+    """``op(*args)``, written into ``out`` when there is one (no allocation per update)."""
+    return op(*args, **kwargs) if out is None else op(*args, **kwargs, out=out)
 
 
 def polyak(target: list[torch.Tensor], source: list[torch.Tensor], tau: float) -> None:

@@ -26,7 +26,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from rc_agents.config import ConfigError, TrainArgs, cli
-from rc_agents.nets import EnsembleMLP, adam, mlp, polyak, reset_linear_layers
+from rc_agents.nets import EnsembleMLP, adam, polyak
 from rc_agents.session import Session
 
 
@@ -66,20 +66,28 @@ class Actor(nn.Module):
 
     def __init__(self, obs_dim: int, action_dim: int, low: np.ndarray, high: np.ndarray):
         super().__init__()
-        self.net = mlp(obs_dim, 2 * action_dim)
+        self.net = EnsembleMLP(1, obs_dim, out_dim=2 * action_dim)  # one member: the same MLP code
         low_t, high_t = torch.as_tensor(low), torch.as_tensor(high)
         self.register_buffer("action_scale", (high_t - low_t) / 2)
         self.register_buffer("action_bias", (high_t + low_t) / 2)
         self.register_buffer("log_scale_sum", torch.log(self.action_scale).sum())
 
     def forward(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        mean, log_std = self.net(obs).chunk(2, dim=-1)
+        return self.head(self.net(obs)[0])
+
+    def head(self, out: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Mean and log std from the MLP's output (log std squashed into its bounds)."""
+        mean, log_std = out.chunk(2, dim=-1)
         log_std = LOG_STD_MIN + 0.5 * (LOG_STD_MAX - LOG_STD_MIN) * (torch.tanh(log_std) + 1)
         return mean, log_std
 
     def sample(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """A reparameterised action a~ and its log-probability, shape ``(batch, 1)``."""
-        mean, log_std = self(obs)
+        return self.sample_from(self.net(obs)[0])
+
+    def sample_from(self, out: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """``sample`` given the MLP's output (differentiable in ``out``)."""
+        mean, log_std = self.head(out)
         eps = torch.randn_like(mean)
         x = mean + log_std.exp() * eps
         # log N(x; mean, std) - log|da/dx|, with log(1 - tanh(x)^2) = 2 (log 2 - x - softplus(-2x))
@@ -106,6 +114,7 @@ class RCSAC:
         self.actor = Actor(obs_dim, action_dim, low, high)
         self.critic = EnsembleMLP(2, obs_dim + action_dim)  # Q1 and Q2 as one batched network
         self.critic_target = copy.deepcopy(self.critic)
+        self.action_columns = slice(obs_dim, None)  # where the action sits in the critic's input
         self.log_alpha = nn.Parameter(torch.tensor(math.log(args.alpha_init)))
         self._make_optimizers()
         self._pairs = (list(self.critic_target.parameters()), list(self.critic.parameters()))
@@ -147,22 +156,41 @@ class RCSAC:
         )
 
     def update_on_reward(self, obs, actions, reward, terminated, next_obs) -> None:
-        """The SAC update for given rewards (shape ``(batch,)``)."""
+        """The SAC update for given rewards (shape ``(batch,)``).
+
+        Gradients are backpropagated through the MLPs by ``EnsembleMLP.backward`` (the same
+        gradients as autograd, in about a third of the ops); autograd runs only on the small policy
+        head.
+        """
         a = self.args
+        batch = obs.shape[0]
         alpha = self.log_alpha.detach().exp()
         target = self.td_target(reward, terminated, next_obs, alpha)
-        q = self.critic(torch.cat([obs, actions], 1))  # (2, batch, 1)
-        critic_loss = (q - target).pow(2).mean((1, 2)).sum()  # MSE(Q1) + MSE(Q2)
-        self.critic_opt.zero_grad(set_to_none=True)
-        critic_loss.backward()
+        # Critic: L = MSE(Q1, y) + MSE(Q2, y), so dL/dQ_i = 2 (Q_i - y) / batch.
+        q, cache = self.critic.forward_cached(torch.cat([obs, actions], 1))  # (2, batch, 1)
+        error = q - target
+        self.critic.backward(cache, error * (2.0 / batch))
         self.critic_opt.step()
+        critic_loss = error.square().mean((1, 2)).sum()
 
-        pi, logp = self.actor.sample(obs)
-        # min_i Q_i(s, a~) with the critic's weights detached (only the actor steps here).
-        q_pi = self.critic(torch.cat([obs, pi], 1), detach=True).amin(0)
-        actor_loss = (alpha * logp - q_pi).mean()
-        self.actor_opt.zero_grad(set_to_none=True)
-        actor_loss.backward()
+        # Actor: J = mean(alpha log pi(a~|s) - min_i Q_i(s, a~)); the critic's weights are
+        # constants here (only the actor steps).
+        u, actor_cache = self.actor.net.forward_cached(obs)
+        u = u[0].detach().requires_grad_()  # autograd from here to J
+        pi, logp = self.actor.sample_from(u)
+        q_pi, q_pi_cache = self.critic.forward_cached(torch.cat([obs, pi.detach()], 1))
+        q_min = q_pi.amin(0)
+        # d(-mean min_i Q_i)/dQ_i is -1/batch on the smaller member (ties share it, as with autograd)
+        is_min = (q_pi == q_min).float()
+        grad_q = is_min / is_min.sum(0) * (-1.0 / batch)
+        grad_pi = self.critic.backward(
+            q_pi_cache, grad_q, weight_grads=False, input_columns=self.action_columns
+        ).sum(0)
+        # dJ/du through the policy head by autograd: J's terms in u are alpha mean(log pi) and,
+        # to first order, <a~, dJ/da~>.
+        actor_loss = alpha * logp.mean() - q_min.mean()
+        (grad_u,) = torch.autograd.grad(alpha * logp.mean() + (pi * grad_pi).sum(), u)
+        self.actor.net.backward(actor_cache, grad_u[None])
         self.actor_opt.step()
 
         logp = logp.detach()
@@ -176,7 +204,7 @@ class RCSAC:
         polyak(*self._pairs, a.tau)
         self.updates += 1
         self._n += 1
-        stats = torch.stack([-q_pi.detach().mean(), critic_loss.detach(), actor_loss.detach()])
+        stats = torch.stack([-q_min.mean(), critic_loss, actor_loss.detach()])
         self._sums[:3] += stats
         self._sums[3] -= logp.mean()
 
@@ -214,7 +242,7 @@ class RCSAC:
 
     def reset_parameters(self) -> None:
         """Fresh networks, target, temperature and optimizers (the paper's weight-reset ablation)."""
-        reset_linear_layers(self.actor)
+        self.actor.net.reset_parameters()
         self.critic.reset_parameters()
         self.critic_target.load_state_dict(self.critic.state_dict())
         with torch.no_grad():

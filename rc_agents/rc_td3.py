@@ -24,7 +24,7 @@ import torch
 from torch import nn
 
 from rc_agents.config import ConfigError, TrainArgs, cli
-from rc_agents.nets import EnsembleMLP, adam, mlp, polyak, reset_linear_layers
+from rc_agents.nets import EnsembleMLP, adam, polyak
 from rc_agents.session import Session
 
 
@@ -73,7 +73,7 @@ class Actor(nn.Module):
 
     def __init__(self, obs_dim: int, action_dim: int, low: np.ndarray, high: np.ndarray):
         super().__init__()
-        self.net = mlp(obs_dim, action_dim)
+        self.net = EnsembleMLP(1, obs_dim, out_dim=action_dim)  # one member: the same MLP code
         low_t, high_t = torch.as_tensor(low), torch.as_tensor(high)
         self.register_buffer("action_scale", (high_t - low_t) / 2)
         self.register_buffer("action_bias", (high_t + low_t) / 2)
@@ -81,7 +81,7 @@ class Actor(nn.Module):
         self.register_buffer("high", high_t)
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        return torch.tanh(self.net(obs)) * self.action_scale + self.action_bias
+        return torch.tanh(self.net(obs)[0]) * self.action_scale + self.action_bias
 
 
 class RCTD3:
@@ -89,6 +89,7 @@ class RCTD3:
 
     def __init__(self, obs_dim: int, action_dim: int, low: np.ndarray, high: np.ndarray, args):
         self.args = args
+        self.action_columns = slice(obs_dim, None)  # where the action sits in the critic's input
         self.actor = Actor(obs_dim, action_dim, low, high)
         self.critic = EnsembleMLP(2, obs_dim + action_dim)  # Q1 and Q2 as one batched network
         self.actor_target = copy.deepcopy(self.actor)
@@ -129,26 +130,43 @@ class RCTD3:
             batch["obs"], batch["actions"], reward, batch["terminated"], batch["next_obs"]
         )
 
+    @torch.no_grad()
     def update_on_reward(self, obs, actions, reward, terminated, next_obs) -> None:
-        """The TD3 update for given rewards (shape ``(batch,)``)."""
+        """The TD3 update for given rewards (shape ``(batch,)``).
+
+        Gradients are backpropagated through the MLPs by ``EnsembleMLP.backward`` (the same
+        gradients as autograd, in about a third of the ops); the loss derivatives are written out.
+        """
         a = self.args
+        batch = obs.shape[0]
         target = self.td_target(reward, terminated, next_obs)
-        q = self.critic(torch.cat([obs, actions], 1))  # (2, batch, 1)
-        critic_loss = (q - target).pow(2).mean((1, 2)).sum()  # MSE(Q1) + MSE(Q2)
-        self.critic_opt.zero_grad(set_to_none=True)
-        critic_loss.backward()
+        # Critic: L = MSE(Q1, y) + MSE(Q2, y), so dL/dQ_i = 2 (Q_i - y) / batch.
+        q, cache = self.critic.forward_cached(torch.cat([obs, actions], 1))  # (2, batch, 1)
+        error = q - target
+        self.critic.backward(cache, error * (2.0 / batch))
         self.critic_opt.step()
-        self._critic_sum += critic_loss.detach()
+        self._critic_sum += error.square().mean((1, 2)).sum()
         self._critic_n += 1
         self.updates += 1
         if self.updates % a.policy_delay == 0:
-            # J = -Q1(s, pi(s)); the critic's weights are detached (only the actor steps here).
-            actor_loss = -self.critic.member(torch.cat([obs, self.actor(obs)], 1), 0, True).mean()
-            self.actor_opt.zero_grad(set_to_none=True)
-            actor_loss.backward()
+            # Actor: J = -mean Q1(s, pi(s)) with pi(s) = tanh(u) * scale + bias, u the actor MLP's
+            # output; the critic's weights are constants here (only the actor steps).
+            u, actor_cache = self.actor.net.forward_cached(obs)
+            squashed = u.tanh()
+            pi = squashed * self.actor.action_scale + self.actor.action_bias
+            q1, q1_cache = self.critic.forward_cached(torch.cat([obs, pi[0]], 1), member=0)
+            grad_pi = self.critic.backward(
+                q1_cache,
+                torch.full_like(q1, -1.0 / batch),  # dJ/dQ1
+                member=0,
+                weight_grads=False,
+                input_columns=self.action_columns,
+            )
+            grad_u = grad_pi * self.actor.action_scale * (1.0 - squashed.square())
+            self.actor.net.backward(actor_cache, grad_u)
             self.actor_opt.step()
             polyak(*self._pairs, a.tau)
-            self._fit_sum += actor_loss.detach()
+            self._fit_sum -= q1.mean()
             self._fit_n += 1
 
     @torch.no_grad()
@@ -178,7 +196,7 @@ class RCTD3:
 
     def reset_parameters(self) -> None:
         """Fresh networks, targets and optimizers (the paper's weight-reset ablation)."""
-        reset_linear_layers(self.actor)
+        self.actor.net.reset_parameters()
         self.critic.reset_parameters()
         self.actor_target.load_state_dict(self.actor.state_dict())
         self.critic_target.load_state_dict(self.critic.state_dict())

@@ -1,53 +1,91 @@
-"""The batched twin critic computes exactly what two separate MLPs compute."""
+"""The batched MLP and its hand-written backward compute what separate nn.Linear MLPs and autograd do."""
 
 from __future__ import annotations
 
+import pytest
 import torch
 from torch import nn
 
-from rc_agents.nets import EnsembleMLP, FusedAdam, mlp, polyak
+from rc_agents.nets import EnsembleMLP, FusedAdam, polyak
 
 
 def separate(ens: EnsembleMLP, k: int) -> nn.Sequential:
-    """Member ``k`` of ``ens`` as an ``nn.Linear`` MLP with copied weights."""
-    dims = [ens.weights[0].shape[1]] + [w.shape[2] for w in ens.weights]
-    net = mlp(dims[0], dims[-1], dims[1:-1])
-    linears = [m for m in net if isinstance(m, nn.Linear)]
+    """Member ``k`` of ``ens`` as an ``nn.Linear`` ReLU MLP with copied weights."""
+    layers: list[nn.Module] = []
     with torch.no_grad():
-        for lin, w, b in zip(linears, ens.weights, ens.biases, strict=True):
+        for w, b in zip(ens.weights, ens.biases, strict=True):
+            lin = nn.Linear(w.shape[1], w.shape[2])
             lin.weight.copy_(w[k].T)
             lin.bias.copy_(b[k, 0])
-    return net
+            layers += [lin, nn.ReLU()]
+    return nn.Sequential(*layers[:-1])
 
 
-def test_forward_and_gradients_equal_two_separate_mlps():
+def linears(net: nn.Sequential) -> list[nn.Linear]:
+    return [m for m in net if isinstance(m, nn.Linear)]
+
+
+def test_forward_equals_separate_mlps():
     torch.manual_seed(0)
     ens = EnsembleMLP(2, 23)
     nets = [separate(ens, k) for k in range(2)]
     x = torch.randn(128, 23)
-    y = torch.randn(128, 1)
     q = ens(x)
     assert q.shape == (2, 128, 1)
     for k in range(2):
         torch.testing.assert_close(q[k], nets[k](x), rtol=1e-5, atol=1e-5)
-    # the fused loss MSE(Q1) + MSE(Q2) gives each member its own MSE gradient
-    (q - y).pow(2).mean((1, 2)).sum().backward()
+    # one input per member, and a single member
+    xs = torch.randn(2, 16, 23)
+    torch.testing.assert_close(ens(xs)[1], nets[1](xs[1]), rtol=1e-5, atol=1e-5)
+    out, _ = ens.forward_cached(x, member=1)
+    torch.testing.assert_close(out[0], q[1])
+
+
+def test_backward_writes_the_autograd_weight_gradients():
+    torch.manual_seed(1)
+    ens = EnsembleMLP(2, 23, hidden=(64, 32), out_dim=3)
+    nets = [separate(ens, k) for k in range(2)]
+    x = torch.randn(50, 23)
+    upstream = torch.randn(2, 50, 3)
+    out, cache = ens.forward_cached(x)
+    assert ens.backward(cache, upstream) is None
     for k in range(2):
-        nn.functional.mse_loss(nets[k](x), y).backward()
-        linears = [m for m in nets[k] if isinstance(m, nn.Linear)]
-        for lin, w, b in zip(linears, ens.weights, ens.biases, strict=True):
+        (nets[k](x) * upstream[k]).sum().backward()
+        for lin, w, b in zip(linears(nets[k]), ens.weights, ens.biases, strict=True):
             torch.testing.assert_close(w.grad[k], lin.weight.grad.T, rtol=1e-4, atol=1e-6)
             torch.testing.assert_close(b.grad[k, 0], lin.bias.grad, rtol=1e-4, atol=1e-6)
+    # a second call replaces the gradients in the same buffers, it does not accumulate
+    first = [(p.grad, p.grad.clone()) for p in ens.parameters()]
+    ens.backward(cache, upstream)
+    for p, (buffer, value) in zip(ens.parameters(), first, strict=True):
+        assert p.grad is buffer
+        torch.testing.assert_close(p.grad, value)
 
 
-def test_member_and_detached_forward():
-    torch.manual_seed(1)
-    ens = EnsembleMLP(2, 7)
-    x = torch.randn(16, 7, requires_grad=True)
-    torch.testing.assert_close(ens.member(x, 1), ens(x)[1], rtol=1e-5, atol=1e-6)
-    ens.member(x, 0, detach=True).sum().backward()
-    assert x.grad is not None and x.grad.abs().sum() > 0
+@pytest.mark.parametrize("member", [None, 0, 1])
+def test_input_gradient_of_selected_columns_with_constant_weights(member):
+    torch.manual_seed(2)
+    ens = EnsembleMLP(2, 9)
+    x = torch.randn(40, 9, requires_grad=True)
+    upstream = torch.randn(2 if member is None else 1, 40, 1)
+    out, cache = ens.forward_cached(x.detach(), member=member)
+    grad = ens.backward(
+        cache, upstream, member=member, weight_grads=False, input_columns=slice(5, None)
+    )
+    assert grad.shape == (upstream.shape[0], 40, 4)
     assert all(p.grad is None for p in ens.parameters())
+    members = range(2) if member is None else [member]
+    for j, k in enumerate(members):
+        x.grad = None
+        (separate(ens, k)(x) * upstream[j]).sum().backward()
+        torch.testing.assert_close(grad[j], x.grad[:, 5:], rtol=1e-4, atol=1e-6)
+
+
+def test_weight_gradients_of_one_member_are_refused():
+    ens = EnsembleMLP(2, 3)
+    out, cache = ens.forward_cached(torch.randn(4, 3), member=0)
+    with pytest.raises(ValueError, match="member=None"):
+        ens.backward(cache, torch.ones_like(out), member=0)
 
 
 def test_init_matches_nn_linear_bounds_and_members_differ():
