@@ -31,12 +31,14 @@ class EnsembleMLP(nn.Module):
             for d_in, d_out in zip(dims[:-1], dims[1:], strict=True)
         )
         self.biases = nn.ParameterList(nn.Parameter(torch.empty(n, 1, d)) for d in dims[1:])
+        # (weight, bias) per layer, kept as a plain tuple: indexing a ParameterList costs microseconds
+        self._params = tuple(zip(self.weights, self.biases, strict=True))
         self.reset_parameters()
 
     def reset_parameters(self) -> None:
         """Initialise like ``nn.Linear``: U(-1/sqrt(fan_in), 1/sqrt(fan_in)) for weights and biases."""
         with torch.no_grad():
-            for w, b in zip(self.weights, self.biases, strict=True):
+            for w, b in self._params:
                 for k in range(self.n):
                     # nn.Linear keeps its weight as (out, in); init that view so the draws match it.
                     nn.init.kaiming_uniform_(w[k].T, a=math.sqrt(5))
@@ -88,14 +90,13 @@ class EnsembleMLP(nn.Module):
             raise ValueError("weight gradients are written for all members; pass member=None")
         with torch.no_grad():
             layers = self._layers(member)
-            params = list(zip(self.weights, self.biases, strict=True))
             g = grad_out
             for i in range(len(layers) - 1, -1, -1):
                 w, _ = layers[i]
                 if i < len(layers) - 1:
                     g = torch.ops.aten.threshold_backward(g, cache[i + 1], 0)  # ReLU
                 if weight_grads:
-                    w_param, b_param = params[i]
+                    w_param, b_param = self._params[i]
                     w_param.grad = _into(w_param.grad, torch.bmm, cache[i].transpose(1, 2), g)
                     b_param.grad = _into(b_param.grad, torch.sum, g, 1, keepdim=True)
                 if i > 0:
@@ -104,11 +105,10 @@ class EnsembleMLP(nn.Module):
                     return torch.bmm(g, w[:, input_columns].transpose(1, 2))
             return None
 
-    def _layers(self, member: int | None) -> list[tuple[torch.Tensor, torch.Tensor]]:
-        pairs = zip(self.weights, self.biases, strict=True)
+    def _layers(self, member: int | None) -> tuple[tuple[torch.Tensor, torch.Tensor], ...]:
         if member is None:
-            return list(pairs)
-        return [(w[member : member + 1], b[member : member + 1]) for w, b in pairs]
+            return self._params
+        return tuple((w[member : member + 1], b[member : member + 1]) for w, b in self._params)
 
 
 def _into(out: torch.Tensor | None, op, *args, **kwargs) -> torch.Tensor:
