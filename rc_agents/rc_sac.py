@@ -19,6 +19,7 @@ from __future__ import annotations
 import copy
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import torch
@@ -50,6 +51,7 @@ DEFAULTS = {
 }
 
 LOG_STD_MIN, LOG_STD_MAX = -5.0, 2.0  # cleanrl's bounds on the policy's log std
+LOG_STD_HALF_RANGE = 0.5 * (LOG_STD_MAX - LOG_STD_MIN)
 HALF_LOG_2PI = 0.5 * math.log(2 * math.pi)
 
 
@@ -59,6 +61,18 @@ def check_args(args: Args, env) -> None:
         raise ConfigError(f"--alpha-init must be positive, got {args.alpha_init}")
     if not (math.isfinite(args.alpha_min) and 0 < args.alpha_min <= args.alpha_init):
         raise ConfigError(f"--alpha-min must be in (0, alpha-init], got {args.alpha_min}")
+
+
+class PolicySample(NamedTuple):
+    """A reparameterised action a~ = tanh(x) * scale + bias, x = mean + std * eps, with log pi(a~|s)
+    and the intermediates ``Actor.backward`` needs."""
+
+    action: torch.Tensor
+    logp: torch.Tensor  # (batch, 1)
+    eps: torch.Tensor
+    std: torch.Tensor
+    tanh_x: torch.Tensor
+    tanh_log_std: torch.Tensor  # tanh of the MLP's raw log-std output
 
 
 class Actor(nn.Module):
@@ -72,34 +86,49 @@ class Actor(nn.Module):
         self.register_buffer("action_bias", (high_t + low_t) / 2)
         self.register_buffer("log_scale_sum", torch.log(self.action_scale).sum())
 
-    def forward(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        return self.head(self.net(obs)[0])
-
-    def head(self, out: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """Mean and log std from the MLP's output (log std squashed into its bounds)."""
-        mean, log_std = out.chunk(2, dim=-1)
-        log_std = LOG_STD_MIN + 0.5 * (LOG_STD_MAX - LOG_STD_MIN) * (torch.tanh(log_std) + 1)
-        return mean, log_std
-
-    def sample(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """A reparameterised action a~ and its log-probability, shape ``(batch, 1)``."""
+    def sample(self, obs: torch.Tensor) -> PolicySample:
+        """a~ ~ pi(.|s) for a batch of observations."""
         return self.sample_from(self.net(obs)[0])
 
-    def sample_from(self, out: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """``sample`` given the MLP's output (differentiable in ``out``)."""
-        mean, log_std = self.head(out)
+    def sample_from(self, out: torch.Tensor) -> PolicySample:
+        """``sample`` given the MLP's output ``out = [mean, raw log std]`` (differentiable in it)."""
+        mean, raw_log_std = out.chunk(2, dim=-1)
+        tanh_log_std = torch.tanh(raw_log_std)
+        log_std = LOG_STD_MIN + LOG_STD_HALF_RANGE * (tanh_log_std + 1)
+        std = log_std.exp()
         eps = torch.randn_like(mean)
-        x = mean + log_std.exp() * eps
+        x = mean + std * eps
+        tanh_x = torch.tanh(x)
         # log N(x; mean, std) - log|da/dx|, with log(1 - tanh(x)^2) = 2 (log 2 - x - softplus(-2x))
         # (the numerically stable form of Haarnoja et al. 2018, App. C).
         log_prob = -0.5 * eps.square() - log_std - HALF_LOG_2PI
         log_det = 2.0 * (math.log(2.0) - x - F.softplus(-2.0 * x))
         logp = (log_prob - log_det).sum(-1, keepdim=True) - self.log_scale_sum
-        return torch.tanh(x) * self.action_scale + self.action_bias, logp
+        action = tanh_x * self.action_scale + self.action_bias
+        return PolicySample(action, logp, eps, std, tanh_x, tanh_log_std)
+
+    def backward(
+        self, sample: PolicySample, logp_weight: torch.Tensor, grad_action: torch.Tensor
+    ) -> torch.Tensor:
+        """d/d out of ``logp_weight * sum(logp) + <action, grad_action>`` for a ``sample_from(out)``.
+
+        By hand (``tests/agents/test_update.py`` checks it against autograd): with eps held fixed,
+        d logp / dx = 2 tanh(x) (the -log|da/dx| term), d logp / d log_std = -1, dx/d mean = 1,
+        dx / d log_std = std * eps, d log_std / d raw = half_range * (1 - tanh(raw)^2).
+        """
+        scale = self.action_scale
+        grad_x = torch.addcmul(
+            2.0 * logp_weight * sample.tanh_x, grad_action * scale, 1.0 - sample.tanh_x.square()
+        )
+        grad_log_std = grad_x * sample.std * sample.eps - logp_weight
+        grad_raw = grad_log_std * LOG_STD_HALF_RANGE * (1.0 - sample.tanh_log_std.square())
+        return torch.cat([grad_x, grad_raw], -1)
 
     def mode(self, obs: torch.Tensor) -> torch.Tensor:
         """The deterministic action tanh(mean) (evaluation)."""
-        return torch.tanh(self(obs)[0]) * self.action_scale + self.action_bias
+        return (
+            torch.tanh(self.net(obs)[0].chunk(2, dim=-1)[0]) * self.action_scale + self.action_bias
+        )
 
 
 class RCSAC:
@@ -141,8 +170,7 @@ class RCSAC:
     @torch.no_grad()
     def explore(self, obs: np.ndarray) -> np.ndarray:
         """a ~ pi(.|s) (Algorithm 1, SAC branch)."""
-        action, _ = self.actor.sample(torch.as_tensor(obs, dtype=torch.float32)[None])
-        return action[0].numpy()
+        return self.actor.sample(torch.as_tensor(obs, dtype=torch.float32)[None]).action[0].numpy()
 
     @property
     def alpha(self) -> float:
@@ -155,12 +183,13 @@ class RCSAC:
             batch["obs"], batch["actions"], reward, batch["terminated"], batch["next_obs"]
         )
 
+    @torch.no_grad()
     def update_on_reward(self, obs, actions, reward, terminated, next_obs) -> None:
         """The SAC update for given rewards (shape ``(batch,)``).
 
-        Gradients are backpropagated through the MLPs by ``EnsembleMLP.backward`` (the same
-        gradients as autograd, in about a third of the ops); autograd runs only on the small policy
-        head.
+        Gradients are backpropagated through the MLPs by ``EnsembleMLP.backward`` and through the
+        policy head by ``Actor.backward`` (the same gradients as autograd, in about a third of the
+        ops); the loss derivatives are written out.
         """
         a = self.args
         batch = obs.shape[0]
@@ -176,44 +205,40 @@ class RCSAC:
         # Actor: J = mean(alpha log pi(a~|s) - min_i Q_i(s, a~)); the critic's weights are
         # constants here (only the actor steps).
         u, actor_cache = self.actor.net.forward_cached(obs)
-        u = u[0].detach().requires_grad_()  # autograd from here to J
-        pi, logp = self.actor.sample_from(u)
-        q_pi, q_pi_cache = self.critic.forward_cached(torch.cat([obs, pi.detach()], 1))
+        pi = self.actor.sample_from(u[0])
+        q_pi, q_pi_cache = self.critic.forward_cached(torch.cat([obs, pi.action], 1))
         q_min = q_pi.amin(0)
         # d(-mean min_i Q_i)/dQ_i is -1/batch on the smaller member (ties share it, as with autograd)
         is_min = (q_pi == q_min).float()
         grad_q = is_min / is_min.sum(0) * (-1.0 / batch)
-        grad_pi = self.critic.backward(
+        grad_action = self.critic.backward(
             q_pi_cache, grad_q, weight_grads=False, input_columns=self.action_columns
         ).sum(0)
-        # dJ/du through the policy head by autograd: J's terms in u are alpha mean(log pi) and,
-        # to first order, <a~, dJ/da~>.
-        actor_loss = alpha * logp.mean() - q_min.mean()
-        (grad_u,) = torch.autograd.grad(alpha * logp.mean() + (pi * grad_pi).sum(), u)
+        grad_u = self.actor.backward(pi, alpha / batch, grad_action)
         self.actor.net.backward(actor_cache, grad_u[None])
         self.actor_opt.step()
+        mean_logp = pi.logp.mean()
+        actor_loss = alpha * mean_logp - q_min.mean()
 
-        logp = logp.detach()
         if a.autotune:
             # J(alpha) = E[-alpha (log pi + target entropy)] (Sec. III-A); its gradient w.r.t.
             # log alpha is written directly, saving a backward pass over a scalar graph.
-            self.log_alpha.grad = -(alpha * (logp.mean() + self.target_entropy))
+            self.log_alpha.grad = -(alpha * (mean_logp + self.target_entropy))
             self.alpha_opt.step()
-            with torch.no_grad():
-                self.log_alpha.clamp_(min=self.log_alpha_min)  # alpha >= alpha_min
+            self.log_alpha.clamp_(min=self.log_alpha_min)  # alpha >= alpha_min
         polyak(*self._pairs, a.tau)
         self.updates += 1
         self._n += 1
-        stats = torch.stack([-q_min.mean(), critic_loss, actor_loss.detach()])
+        stats = torch.stack([-q_min.mean(), critic_loss, actor_loss])
         self._sums[:3] += stats
-        self._sums[3] -= logp.mean()
+        self._sums[3] -= mean_logp
 
     @torch.no_grad()
     def td_target(self, reward, terminated, next_obs, alpha: torch.Tensor) -> torch.Tensor:
         """y = r_cr + gamma (1 - terminated) [min_i Q_targ,i(s', a~') - alpha log pi(a~'|s')]."""
-        next_actions, next_logp = self.actor.sample(next_obs)
-        q_next = self.critic_target(torch.cat([next_obs, next_actions], 1)).amin(0)
-        soft_next = q_next - alpha * next_logp
+        next_pi = self.actor.sample(next_obs)
+        q_next = self.critic_target(torch.cat([next_obs, next_pi.action], 1)).amin(0)
+        soft_next = q_next - alpha * next_pi.logp
         # Bootstrap through truncation: only true terminal states stop it.
         return torch.addcmul(
             reward[:, None], (1.0 - terminated)[:, None], soft_next, value=self.args.gamma

@@ -228,8 +228,9 @@ def reference_sac_update(agent, batch, weights):
     target = agent.td_target(reward, batch["terminated"], batch["next_obs"], alpha)
     q = autograd_mlp(agent.critic, torch.cat([obs, batch["actions"]], 1))
     autograd_step((q - target).pow(2).mean((1, 2)).sum(), agent.critic, agent.critic_opt)
-    pi, logp = agent.actor.sample_from(autograd_mlp(agent.actor.net, obs)[0])
-    q_pi = autograd_mlp(agent.critic, torch.cat([obs, pi], 1), constant=True).amin(0)
+    pi = agent.actor.sample_from(autograd_mlp(agent.actor.net, obs)[0])
+    logp = pi.logp
+    q_pi = autograd_mlp(agent.critic, torch.cat([obs, pi.action], 1), constant=True).amin(0)
     autograd_step((alpha * logp - q_pi).mean(), agent.actor, agent.actor_opt)
     log_alpha = agent.log_alpha.detach().requires_grad_()
     alpha_loss = (-log_alpha.exp() * (logp.detach() + agent.target_entropy)).mean()
@@ -262,3 +263,17 @@ def test_update_equals_the_autograd_update(algo):
     if algo == "sac":
         torch.testing.assert_close(agent.log_alpha, reference.log_alpha, rtol=1e-5, atol=1e-7)
     assert not torch.equal(state["actor"]["net.weights.1"], initial)  # the actor did step
+
+
+def test_sac_policy_head_backward_equals_autograd():
+    torch.manual_seed(3)
+    actor = make_agent("sac").actor
+    out = (torch.randn(B, 2 * ACT) * 3).requires_grad_()  # large values reach the tanh tails
+    grad_action = torch.randn(B, ACT)
+    torch.manual_seed(4)
+    pi = actor.sample_from(out)
+    (expected,) = torch.autograd.grad(0.7 * pi.logp.sum() + (pi.action * grad_action).sum(), out)
+    with torch.no_grad():
+        torch.manual_seed(4)
+        got = actor.backward(actor.sample_from(out), torch.tensor(0.7), grad_action)
+    torch.testing.assert_close(got, expected, rtol=1e-4, atol=1e-5)
