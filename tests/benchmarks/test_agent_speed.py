@@ -9,7 +9,8 @@ make the minimum robust to other jobs on a shared machine.
 ``test_speed_ratios`` (last in the file) turns the best rounds into ratios, prints them, writes them
 to ``.benchmarks/agent_speed_ratios.json`` and checks the targets >= 1.3x CleanRL-style and
 curriculum + term re-weighting <= 2 % of an update; the >= 2x SB3 target is reported (a warning
-when missed, as it is on a 2-core CPU). Threads: ``RC_BENCH_THREADS`` (default 1).
+when missed: RC-SAC reaches it with 2 threads, RC-TD3 does not on this 2-core CPU,
+docs/performance.md). Threads: ``RC_BENCH_THREADS`` (default 1).
 """
 
 from __future__ import annotations
@@ -355,8 +356,8 @@ def test_speed_ratios():
     (out / "agent_speed_ratios.json").write_text(json.dumps({"threads": THREADS, **rows}, indent=2))
     print(json.dumps(rows, indent=2))
     for name, row in rows.items():
-        # The 2x-SB3 target is not reached on a 2-core CPU (1.4-1.7x, docs/performance.md): the
-        # update is bound by its matrix products. It is reported, not asserted.
+        # 2x SB3 is reached by RC-SAC with 2 threads only; RC-TD3 measures 1.6-1.7x here: its
+        # update is bound by its matrix products (docs/performance.md). Reported, not asserted.
         if row["vs_sb3"] < 2.0:
             warnings.warn(f"{name}: {row['vs_sb3']}x SB3 (target 2x)", stacklevel=1)
         assert row["vs_cleanrl"] >= 1.3, (name, row)
