@@ -17,7 +17,7 @@ class EnsembleMLP(nn.Module):
     Layer ``l`` of member ``k`` is ``h @ weight[l][k] + bias[l][k]``; all members run in one
     ``baddbmm`` per layer (TD3/SAC's twin critics cost about the op count of one; the actors are
     ``n = 1``). Autograd is not involved: ``forward_cached`` keeps every layer's input and
-    ``backward`` computes the gradients autograd would, with about a third of the ops and no graph
+    ``backward`` computes the gradients autograd would, with fewer ops and no graph
     bookkeeping. Each member is initialised exactly like a stack of ``nn.Linear`` layers; outputs and
     gradients equal those of separate ``nn.Linear`` MLPs (``tests/agents/test_nets.py``).
     """
@@ -79,8 +79,8 @@ class EnsembleMLP(nn.Module):
     ) -> torch.Tensor | None:
         """Backpropagate ``grad_out`` (d loss / d output, shape of the output) through the network.
 
-        The same gradients autograd computes (``tests/agents/test_nets.py``), with no graph: about a
-        third of the ops and no per-node bookkeeping. ``weight_grads=True`` writes d loss / d theta
+        The same gradients autograd computes (``tests/agents/test_nets.py``), with no graph, fewer
+        ops and no per-node bookkeeping. ``weight_grads=True`` writes d loss / d theta
         into every parameter's ``.grad`` (replacing, not accumulating); ``False`` treats the weights
         as constants, as an actor loss through the critic needs. ``input_columns`` selects the
         input columns whose gradient is returned (shape ``(n, batch, columns)``); ``None`` returns

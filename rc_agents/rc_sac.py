@@ -188,8 +188,8 @@ class RCSAC:
         """The SAC update for given rewards (shape ``(batch,)``).
 
         Gradients are backpropagated through the MLPs by ``EnsembleMLP.backward`` and through the
-        policy head by ``Actor.backward`` (the same gradients as autograd, in about a third of the
-        ops); the loss derivatives are written out.
+        policy head by ``Actor.backward`` (the same gradients as autograd, with fewer ops and no
+        graph); the loss derivatives are written out.
         """
         a = self.args
         batch = obs.shape[0]

@@ -135,7 +135,7 @@ class RCTD3:
         """The TD3 update for given rewards (shape ``(batch,)``).
 
         Gradients are backpropagated through the MLPs by ``EnsembleMLP.backward`` (the same
-        gradients as autograd, in about a third of the ops); the loss derivatives are written out.
+        gradients as autograd, with fewer ops and no graph); the loss derivatives are written out.
         """
         a = self.args
         batch = obs.shape[0]
@@ -162,7 +162,9 @@ class RCTD3:
                 weight_grads=False,
                 input_columns=self.action_columns,
             )
-            grad_u = grad_pi * self.actor.action_scale * (1.0 - squashed.square())
+            grad_u = (
+                grad_pi * self.actor.action_scale * (1.0 - squashed.square())
+            )  # tanh' = 1 - tanh^2
             self.actor.net.backward(actor_cache, grad_u)
             self.actor_opt.step()
             polyak(*self._pairs, a.tau)
