@@ -11,11 +11,13 @@ from rc_agents import rc_sac, rc_td3
 from rc_agents.runlog import read_metrics
 
 
-def episode_returns(agent: ModuleType, tmp_path) -> list[float]:
+def episode_returns(agent: ModuleType, tmp_path, seed: int = 1) -> list[float]:
     """Returns of the 15 episodes of a 15k-step run, w_c = 0 and no curriculum (plain TD3 / SAC).
 
     The paper's schedule (1000-step iterations, replay ratio 1); the 5 warm-up episodes act
-    uniformly at random (a random policy scores ~10-45 here).
+    uniformly at random (a random policy scores ~10-45 here). Other seeds (docs/agents.md):
+    ``python -c "import pathlib; from tests.agents.test_learning import episode_returns, rc_td3;
+    print(episode_returns(rc_td3, pathlib.Path('/tmp/learn2'), seed=2))"``
     """
     args = agent.Args(
         env_id="rc_envs/cartpole-swingup-v0",
@@ -26,7 +28,7 @@ def episode_returns(agent: ModuleType, tmp_path) -> list[float]:
         eval_every=0,
         checkpoint_every=0,
         progress=False,
-        seed=1,
+        seed=seed,
         runs_dir=str(tmp_path),
         run_name="learn",
     )
