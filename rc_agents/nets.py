@@ -116,6 +116,17 @@ def _into(out: torch.Tensor | None, op, *args, **kwargs) -> torch.Tensor:
     return op(*args, **kwargs) if out is None else op(*args, **kwargs, out=out)
 
 
+def critic_step(critic: EnsembleMLP, optimizer, inputs: torch.Tensor, target: torch.Tensor):
+    """One optimizer step on L = sum_i MSE(Q_i(inputs), target), the twin-critic loss of TD3 and
+    SAC (``target``: shape ``(batch, 1)``); returns L. Its gradient dL/dQ_i = 2 (Q_i - y) / batch
+    is backpropagated by ``critic.backward``."""
+    q, cache = critic.forward_cached(inputs)  # (n, batch, 1)
+    error = q - target
+    critic.backward(cache, error * (2.0 / target.shape[0]))
+    optimizer.step()
+    return error.square().mean((1, 2)).sum()
+
+
 def polyak(target: list[torch.Tensor], source: list[torch.Tensor], tau: float) -> None:
     """``target <- (1 - tau) target + tau source`` for all tensors in one foreach op."""
     with torch.no_grad():

@@ -27,7 +27,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from rc_agents.config import ConfigError, TrainArgs, cli
-from rc_agents.nets import EnsembleMLP, adam, polyak
+from rc_agents.nets import EnsembleMLP, adam, critic_step, polyak
 from rc_agents.session import Session
 
 
@@ -195,12 +195,10 @@ class RCSAC:
         batch = obs.shape[0]
         alpha = self.log_alpha.detach().exp()
         target = self.td_target(reward, terminated, next_obs, alpha)
-        # Critic: L = MSE(Q1, y) + MSE(Q2, y), so dL/dQ_i = 2 (Q_i - y) / batch.
-        q, cache = self.critic.forward_cached(torch.cat([obs, actions], 1))  # (2, batch, 1)
-        error = q - target
-        self.critic.backward(cache, error * (2.0 / batch))
-        self.critic_opt.step()
-        critic_loss = error.square().mean((1, 2)).sum()
+        # Critic: L = MSE(Q1, y) + MSE(Q2, y).
+        critic_loss = critic_step(
+            self.critic, self.critic_opt, torch.cat([obs, actions], 1), target
+        )
 
         # Actor: J = mean(alpha log pi(a~|s) - min_i Q_i(s, a~)); the critic's weights are
         # constants here (only the actor steps).

@@ -24,7 +24,7 @@ import torch
 from torch import nn
 
 from rc_agents.config import ConfigError, TrainArgs, cli
-from rc_agents.nets import EnsembleMLP, adam, polyak
+from rc_agents.nets import EnsembleMLP, adam, critic_step, polyak
 from rc_agents.session import Session
 
 
@@ -140,12 +140,10 @@ class RCTD3:
         a = self.args
         batch = obs.shape[0]
         target = self.td_target(reward, terminated, next_obs)
-        # Critic: L = MSE(Q1, y) + MSE(Q2, y), so dL/dQ_i = 2 (Q_i - y) / batch.
-        q, cache = self.critic.forward_cached(torch.cat([obs, actions], 1))  # (2, batch, 1)
-        error = q - target
-        self.critic.backward(cache, error * (2.0 / batch))
-        self.critic_opt.step()
-        self._critic_sum += error.square().mean((1, 2)).sum()
+        # Critic: L = MSE(Q1, y) + MSE(Q2, y).
+        self._critic_sum += critic_step(
+            self.critic, self.critic_opt, torch.cat([obs, actions], 1), target
+        )
         self._critic_n += 1
         self.updates += 1
         if self.updates % a.policy_delay == 0:
@@ -162,9 +160,8 @@ class RCTD3:
                 weight_grads=False,
                 input_columns=self.action_columns,
             )
-            grad_u = (
-                grad_pi * self.actor.action_scale * (1.0 - squashed.square())
-            )  # tanh' = 1 - tanh^2
+            # d pi / du = scale * (1 - tanh(u)^2)
+            grad_u = grad_pi * self.actor.action_scale * (1.0 - squashed.square())
             self.actor.net.backward(actor_cache, grad_u)
             self.actor_opt.step()
             polyak(*self._pairs, a.tau)

@@ -6,7 +6,7 @@ import pytest
 import torch
 from torch import nn
 
-from rc_agents.nets import EnsembleMLP, FusedAdam, polyak
+from rc_agents.nets import EnsembleMLP, FusedAdam, critic_step, polyak
 
 
 def separate(ens: EnsembleMLP, k: int) -> nn.Sequential:
@@ -79,6 +79,25 @@ def test_input_gradient_of_selected_columns_with_constant_weights(member):
         x.grad = None
         (separate(ens, k)(x) * upstream[j]).sum().backward()
         torch.testing.assert_close(grad[j], x.grad[:, 5:], rtol=1e-4, atol=1e-6)
+
+
+def test_critic_step_is_a_step_on_the_summed_mse():
+    torch.manual_seed(4)
+    ens = EnsembleMLP(2, 6)
+    x, y = torch.randn(32, 6), torch.randn(32, 1)
+    nets = [separate(ens, k) for k in range(2)]
+    expected = sum(nn.functional.mse_loss(n(x), y) for n in nets)
+    expected.backward()
+
+    class Recorder:  # an optimizer that keeps the gradients it is asked to apply
+        def step(self):
+            self.grads = [p.grad.clone() for p in ens.parameters()]
+
+    opt = Recorder()
+    loss = critic_step(ens, opt, x, y)
+    torch.testing.assert_close(loss, expected.detach(), rtol=1e-5, atol=1e-6)
+    for i, lin in enumerate(linears(nets[0])):
+        torch.testing.assert_close(opt.grads[i][0], lin.weight.grad.T, rtol=1e-4, atol=1e-6)
 
 
 def test_weight_gradients_of_one_member_are_refused():
