@@ -171,8 +171,10 @@ def mover_phase_rate(movers: np.ndarray) -> np.ndarray:
 # --- permanent structure -------------------------------------------------------------------------
 
 
-def _outer(size: float, t: float) -> list[tuple[float, float, float, float]]:
-    h = size / 2.0
+def outer_walls(size: float, thickness: float = 0.2) -> list[tuple[float, float, float, float]]:
+    """The four boundary walls of a ``size`` x ``size`` m map as ``(cx, cy, hx, hy)`` boxes (centre,
+    half extents), the first walls of every generated map and a start for ``custom_layout``."""
+    h, t = size / 2.0, thickness
     return [
         (h, t / 2, h, t / 2),
         (h, size - t / 2, h, t / 2),
@@ -215,7 +217,7 @@ def _rooms(size: float, t: float, rng: np.random.Generator) -> list:
             _uniform(rng, split + m, size - m, "rooms doors"),
         ]
 
-    walls = _outer(size, t)
+    walls = outer_walls(size, t)
     walls += _wall(True, xv, t, size - t, doors(yh), t)
     walls += _wall(False, yh, t, size - t, doors(xv), t)
     return walls
@@ -223,7 +225,7 @@ def _rooms(size: float, t: float, rng: np.random.Generator) -> list:
 
 def _corridor(size: float, t: float, rng: np.random.Generator) -> list:
     """A serpentine: two long walls with their gaps at opposite ends."""
-    walls = _outer(size, t)
+    walls = outer_walls(size, t)
     left_first = bool(rng.integers(2))
     gap = DOOR + 0.4
     for k, frac in enumerate((1 / 3, 2 / 3)):
@@ -236,7 +238,7 @@ def _corridor(size: float, t: float, rng: np.random.Generator) -> list:
 
 def _hall(size: float, t: float, rng: np.random.Generator) -> list:
     """An open hall with a jittered 3x3 grid of pillars, some missing."""
-    walls = _outer(size, t)
+    walls = outer_walls(size, t)
     for i in range(3):
         for j in range(3):
             if rng.uniform() < 0.25:
@@ -249,7 +251,7 @@ def _hall(size: float, t: float, rng: np.random.Generator) -> list:
 
 def _warehouse(size: float, t: float, rng: np.random.Generator) -> list:
     """Three rows of shelves with a cross aisle each."""
-    walls = _outer(size, t)
+    walls = outer_walls(size, t)
     end = t + DOOR  # aisle between shelf ends and the outer walls
     for i in range(3):
         x = size * (i + 1) / 4 + rng.uniform(-0.4, 0.4)

@@ -15,15 +15,8 @@ from rc_envs.spec import RewardSpec
 
 ID = "rc_envs/MobileRobot-v0"
 SIZE = 12.0
-T = 0.2
-WALLS = np.array(
-    [
-        [6.0, T / 2, 6.0, T / 2],
-        [6.0, SIZE - T / 2, 6.0, T / 2],
-        [T / 2, 6.0, T / 2, 6.0],
-        [SIZE - T / 2, 6.0, T / 2, 6.0],
-    ]
-)
+T = 0.2  # wall thickness
+WALLS = np.array(maps.outer_walls(SIZE, T))  # an empty 12 m room
 
 
 def room(start, goal, yaw=0.0, **kw) -> maps.Layout:

@@ -10,15 +10,7 @@ import rc_envs  # noqa: F401  (registers the IDs)
 from rc_envs.robot import maps
 
 SIZE = 12.0
-T = 0.2
-WALLS = np.array(
-    [
-        [6.0, T / 2, 6.0, T / 2],
-        [6.0, SIZE - T / 2, 6.0, T / 2],
-        [T / 2, 6.0, T / 2, 6.0],
-        [SIZE - T / 2, 6.0, T / 2, 6.0],
-    ]
-)
+WALLS = np.array(maps.outer_walls(SIZE))  # an empty 12 m room
 
 
 def _ray_rects(p, d, rects):
