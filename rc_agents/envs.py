@@ -50,8 +50,15 @@ def make_env(env_id: str, w_c: float | None = None) -> gym.Env:
 
 
 def reward_family(env: gym.Env) -> str | None:
-    """The env family that picks per-family defaults: "dmc", "robot", or None for other envs."""
-    return env.unwrapped.metadata.get("reward_family")
+    """The env family that picks per-family defaults: "dmc", "robot", or None for other envs.
+
+    ``RewardSpec.family`` when set, else the deprecated ``metadata["reward_family"]``.
+    """
+    try:
+        family = reward_spec_of(env).family
+    except TypeError:  # no RewardSpec
+        family = None
+    return family if family is not None else env.unwrapped.metadata.get("reward_family")
 
 
 class EpisodeTracker:

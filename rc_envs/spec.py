@@ -47,6 +47,8 @@ class RewardSpec:
             different ``w_c`` compare directly.
         base_constraints: constraint terms that ``r_b`` also includes, at weight
             ``w_c * constraint[k]`` (see :meth:`with_base_terms`).
+        family: the environment family (``"dmc"``, ``"robot"``, ...) that picks the agents'
+            per-family defaults; ``None`` for an env of no known family.
     """
 
     terms: tuple[str, ...]
@@ -55,6 +57,7 @@ class RewardSpec:
     w_c: float = 1.0
     report_w_c: float = 1.0
     base_constraints: tuple[str, ...] = ()
+    family: str | None = None
     _index: dict[str, int] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -82,6 +85,8 @@ class RewardSpec:
             raise ValueError(
                 f"base_constraints {stray} are not constraint terms {sorted(constraint)}"
             )
+        if self.family is not None and not (isinstance(self.family, str) and self.family):
+            raise ValueError(f"family must be None or a non-empty str, got {self.family!r}")
         object.__setattr__(self, "base_constraints", base_constraints)
         object.__setattr__(self, "terms", terms)
         object.__setattr__(self, "base", base)
@@ -139,6 +144,7 @@ class RewardSpec:
 
     def __repr__(self) -> str:
         extra = f", base_constraints={self.base_constraints!r}" if self.base_constraints else ""
+        extra += f", family={self.family!r}" if self.family is not None else ""
         return (
             f"RewardSpec(terms={self.terms!r}, base={self.base!r}, constraint={self.constraint!r}, "
             f"w_c={self.w_c!r}, report_w_c={self.report_w_c!r}{extra})"

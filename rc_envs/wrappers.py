@@ -34,7 +34,8 @@ class DecomposedReward(gym.Wrapper):
     Box actions are checked (NaN/inf or a wrong shape raise ``ValueError``) and clipped to the Box
     before the wrapped env sees them; the terms see the clipped action.
 
-    The spec is ``env.get_wrapper_attr("reward_spec")`` (``env.unwrapped`` is the wrapped env).
+    The spec is ``env.get_wrapper_attr("reward_spec")`` (``env.unwrapped`` is the wrapped env);
+    give it a ``family`` (``RewardSpec(..., family="robot")``) to pick that family's agent defaults.
     """
 
     def __init__(self, env: gym.Env, terms_fn: TermsFn, spec: RewardSpec):
@@ -77,10 +78,17 @@ class ActionPenalty(DecomposedReward):
 
     The action is first scaled by ``max(|low|, |high|)`` per dimension, so the ``action`` term lies
     in ``[-1, 0]`` for any finite Box (for ``[-1, 1]`` actions it is exactly ``-||a||_1 / d``).
-    Spec: terms ``("task", "action")``, base ``{task: 1}``, constraint ``{action: 1}``.
+    Spec: terms ``("task", "action")``, base ``{task: 1}``, constraint ``{action: 1}``, and
+    ``family`` (default ``None``: no family's agent defaults).
     """
 
-    def __init__(self, env: gym.Env, w_c: float = 1.0, report_w_c: float = 1.0):
+    def __init__(
+        self,
+        env: gym.Env,
+        w_c: float = 1.0,
+        report_w_c: float = 1.0,
+        family: str | None = None,
+    ):
         space = env.action_space
         if not isinstance(space, gym.spaces.Box) or not space.is_bounded():
             raise ValueError(f"ActionPenalty needs a bounded Box action space, got {space}")
@@ -96,5 +104,6 @@ class ActionPenalty(DecomposedReward):
             constraint={"action": 1.0},
             w_c=check_weight("w_c", w_c),
             report_w_c=report_w_c,
+            family=family,
         )
         super().__init__(env, terms_fn, spec)

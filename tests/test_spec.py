@@ -1,6 +1,7 @@
 """RewardSpec: grouping rules, weight vectors, and term dict -> vector/matrix conversion."""
 
 import math
+from dataclasses import FrozenInstanceError, replace
 
 import numpy as np
 import pytest
@@ -35,6 +36,25 @@ def test_repr_names_every_field():
         "RewardSpec(terms=('task', 'action'), base={'task': 1.0}, constraint={'action': 1.0}, "
         "w_c=0.5, report_w_c=1.0)"
     )
+
+
+def test_family_is_a_field_kept_by_every_copy():
+    spec = RewardSpec(("task", "action"), {"task": 1}, {"action": 1}, family="dmc")
+    assert spec.family == "dmc" and robot_like_spec().family is None
+    assert repr(spec).endswith("report_w_c=1.0, family='dmc')")
+    assert spec.with_w_c(0.5).family == "dmc"
+    assert spec.with_base_terms(["action"]).family == "dmc"
+    assert replace(spec, w_c=2.0).family == "dmc"
+    assert spec == RewardSpec(("task", "action"), {"task": 1}, {"action": 1}, family="dmc")
+    assert spec != replace(spec, family="robot") and spec != replace(spec, family=None)
+    with pytest.raises(FrozenInstanceError):
+        spec.family = "robot"
+
+
+@pytest.mark.parametrize("family", ["", 3])
+def test_family_must_be_a_non_empty_str_or_none(family):
+    with pytest.raises(ValueError, match="family"):
+        RewardSpec(("a",), {"a": 1}, {}, family=family)
 
 
 @pytest.mark.parametrize(

@@ -67,3 +67,16 @@ def test_action_penalty_needs_a_bounded_box():
 def test_reward_spec_of_rejects_plain_envs():
     with pytest.raises(TypeError, match="no RewardSpec"):
         rc_envs.reward_spec_of(gym.make("Pendulum-v1"))
+
+
+def test_family_reaches_the_agents_through_the_spec():
+    from rc_agents.envs import reward_family
+
+    assert rc_envs.reward_spec_of(ActionPenalty(gym.make("Pendulum-v1"))).family is None
+    env = ActionPenalty(gym.make("Pendulum-v1"), family="robot")
+    assert rc_envs.reward_spec_of(env).family == "robot"
+    assert reward_family(env) == "robot"
+    assert reward_family(ActionPenalty(gym.make("Pendulum-v1"))) is None
+    assert reward_family(gym.make("Pendulum-v1")) is None  # no RewardSpec at all
+    assert reward_family(gym.make("rc_envs/finger-spin-v0")) == "dmc"
+    assert reward_family(gym.make("rc_envs/MobileRobot-v0")) == "robot"

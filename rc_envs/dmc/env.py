@@ -15,13 +15,14 @@ from rc_envs.spec import RewardSpec, check_weight
 
 
 def dmc_reward_spec(w_c: float = 1.0) -> RewardSpec:
-    """The DM Control spec: base ``{task: 1}``, constraint ``{action: 1}``, reported at ``w_c = 1``."""
+    """The DM Control spec: base ``{task: 1}``, constraint ``{action: 1}``, report_w_c 1, family "dmc"."""
     return RewardSpec(
         terms=("task", "action"),
         base={"task": 1.0},
         constraint={"action": 1.0},
         w_c=w_c,
         report_w_c=1.0,
+        family="dmc",
     )
 
 

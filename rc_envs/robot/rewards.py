@@ -32,8 +32,9 @@ BASE_SUBSETS: dict[str, tuple[str, ...]] = {
 def spec(w_c: float = REPORT_W_C, base_terms: str = "gp") -> RewardSpec:
     """The RewardSpec: base {goal: 1, progress: 0.25}, constraint {velocity, action, path: 1}.
 
-    ``base_terms`` in ``BASE_SUBSETS`` adds constraint terms to the base reward ``r_b`` at their
-    full-reward weight ``w_c``; the full reward ``r`` is the same for every subset.
+    Family ``"robot"``. ``base_terms`` in ``BASE_SUBSETS`` adds constraint terms to the base
+    reward ``r_b`` at their full-reward weight ``w_c``; the full reward ``r`` is the same for every
+    subset.
     """
     if base_terms not in BASE_SUBSETS:
         raise ValueError(f"unknown base_terms {base_terms!r}; known: {list(BASE_SUBSETS)}")
@@ -43,6 +44,7 @@ def spec(w_c: float = REPORT_W_C, base_terms: str = "gp") -> RewardSpec:
         constraint={"velocity": 1.0, "action": 1.0, "path": 1.0},
         w_c=w_c,
         report_w_c=REPORT_W_C,
+        family="robot",
     )
     return s.with_base_terms(BASE_SUBSETS[base_terms])
 
