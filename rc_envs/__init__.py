@@ -9,6 +9,20 @@
 
 from __future__ import annotations
 
+import os
+import sys
+
+# Headless Linux: render through EGL rather than let dm_control try GLFW, which warns "DISPLAY
+# missing". Set before any import of dm_control or mujoco reads them; explicit settings win.
+if (
+    sys.platform.startswith("linux")
+    and "MUJOCO_GL" not in os.environ
+    and not os.environ.get("DISPLAY")
+    and not os.environ.get("WAYLAND_DISPLAY")
+):
+    os.environ["MUJOCO_GL"] = "egl"
+    os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
+
 import gymnasium as gym
 
 from rc_envs.dmc import DMC_IDS, register_dmc_envs

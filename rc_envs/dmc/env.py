@@ -64,8 +64,11 @@ class DMControlEnv(gym.Env):
     ## Episode End
     - Termination: only when the dm_control task itself ends the episode with discount 0 (none of
       the 15 tasks do, but a diverged simulation raises dm_control's ``PhysicsError``).
-    - Truncation: after 1000 steps (dm_control's time limit over its control timestep), enforced by
-      the env itself, exactly as dm_control does; no extra ``TimeLimit`` wrapper is registered.
+    - Truncation: after ``time_limit`` = 1000 steps (dm_control's time limit over its control
+      timestep), enforced by the env itself, exactly as dm_control does. The IDs are registered
+      with ``max_episode_steps=1000`` (``env.spec.max_episode_steps == 1000``), a ``TimeLimit``
+      that coincides with it. ``gym.make(ID, max_episode_steps=N)`` truncates at ``N < 1000``;
+      ``N > 1000`` raises ``ValueError`` (dm_control's episode cannot be lengthened).
 
     ## Arguments
     | parameter   | type          | default | description                                        |
@@ -73,7 +76,7 @@ class DMControlEnv(gym.Env):
     | domain      | str           |         | dm_control domain, e.g. ``"walker"``               |
     | task        | str           |         | dm_control task, e.g. ``"run"``                    |
     | w_c         | float         | 1.0     | constraint weight the reward is returned with, >= 0 |
-    | render_mode | str or None   | None    | ``"rgb_array"`` (headless, set ``MUJOCO_GL=egl``)  |
+    | render_mode | str or None   | None    | ``"rgb_array"`` (headless: ``MUJOCO_GL=egl``)      |
     | width       | int           | 320     | rendered frame width in pixels                     |
     | height      | int           | 240     | rendered frame height in pixels                    |
     | camera_id   | int           | 0       | dm_control camera used by ``render()``             |
@@ -110,6 +113,7 @@ class DMControlEnv(gym.Env):
         self._step_limit = int(round(self._dmc._step_limit))
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self._dmc.control_timestep())}
         self._seeded = False
+        self._closed = False
         # The lean step reproduces dm_control's legacy stepping only; anything else uses its own.
         self._lean_physics_step = bool(getattr(self._physics, "legacy_step", False)) and hasattr(
             self._physics, "_warnings"
@@ -137,6 +141,11 @@ class DMControlEnv(gym.Env):
         self._term_values = np.zeros(self.reward_spec.n_terms)
         self._steps = 0
 
+    @property
+    def time_limit(self) -> int:
+        """Steps after which the env truncates: dm_control's time limit over its control timestep."""
+        return self._step_limit
+
     def _flatten(self, observation: dict[str, Any]) -> np.ndarray:
         flat = np.empty(self._obs_size, dtype=np.float32)
         for key, where in self._obs_slices:
@@ -144,6 +153,8 @@ class DMControlEnv(gym.Env):
         return flat
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        if self._closed:
+            raise RuntimeError("cannot reset a closed env: make a new one")
         super().reset(seed=seed)
         if seed is not None:
             self._task._random = np.random.RandomState(seed)
@@ -200,7 +211,9 @@ class DMControlEnv(gym.Env):
 
     def step(self, action):
         if not self._seeded:
-            raise RuntimeError("call reset() before step()")
+            raise RuntimeError(
+                "cannot step a closed env" if self._closed else "call reset() before step()"
+            )
         action, l1_norm = clip_unit_action(action, self._action_shape)
         task_reward, observation, discount = self._simulate(action)
         self._steps += 1
@@ -223,5 +236,18 @@ class DMControlEnv(gym.Env):
     def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array":
             return None
+        if self._closed:
+            raise RuntimeError("cannot render a closed env: make a new one")
         height, width = self._render_size
         return self._physics.render(height=height, width=width, camera_id=self._camera_id)
+
+    def close(self) -> None:
+        """Free dm_control's physics: its MuJoCo data and rendering contexts. Idempotent.
+
+        A closed env cannot be used again: ``reset``, ``step`` and ``render`` raise ``RuntimeError``.
+        """
+        if self._closed:
+            return
+        self._closed = True
+        self._seeded = False
+        self._physics.free()

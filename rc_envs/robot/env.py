@@ -98,11 +98,11 @@ class MobileRobotEnv(gym.Env):
       "goal"``, ``info["is_success"] = True``), or a MuJoCo contact between the robot and a wall or
       obstacle (``"collision"``; a contact on the goal step counts as collision).
     - Truncation: after ``time_limit`` = 300 steps (paper Sec. IV-C), outcome ``"timeout"``. The
-      env enforces the limit itself, so the last step reports the outcome exactly. The ID is also
-      registered with ``max_episode_steps=300`` (so ``env.spec.max_episode_steps == 300``); that
-      TimeLimit wrapper coincides with the env's limit. To change the limit pass both,
-      ``gym.make(ID, time_limit=N, max_episode_steps=N)``: Gymnasium keeps ``max_episode_steps``
-      for its wrapper and never passes it to the env. Otherwise ``info["outcome"]`` is ``None``.
+      env enforces the limit itself, so the last step reports the outcome exactly, and
+      ``time_limit`` is the one place to change it: ``gym.make(ID, time_limit=N)`` adds a
+      ``TimeLimit`` of ``N`` that coincides (``env.spec.max_episode_steps == N``). A
+      ``max_episode_steps`` other than ``time_limit`` raises ``ValueError``.
+      Otherwise ``info["outcome"]`` is ``None``.
 
     Control step dt = 0.1 s = 5 physics steps of 0.02 s (velocity servos hold the integrated
     unicycle velocity; contact forces are not simulated since the first contact ends the episode).

@@ -49,8 +49,10 @@ def test_check_env(env_id):
     spec = env.unwrapped.reward_spec
     assert spec.terms == ("task", "action")
     assert spec.base == {"task": 1.0} and spec.constraint == {"action": 1.0}
-    assert spec.w_c == 1.0 and spec.report_w_c == 1.0
-    assert env.unwrapped.metadata["reward_family"] == "dmc"
+    assert spec.w_c == 1.0 and spec.report_w_c == 1.0 and spec.family == "dmc"
+    assert env.unwrapped.metadata["reward_family"] == "dmc"  # deprecated, kept for one release
+    assert env.spec.max_episode_steps == gym.spec(env_id).max_episode_steps == 1000
+    assert env.unwrapped.time_limit == 1000
 
 
 FIDELITY_CASES = [(env_id.split("/")[1][:-3], 0) for env_id in DMC_IDS] + [
@@ -140,12 +142,32 @@ def test_unseeded_resets_continue_one_stream():
 
 def test_truncates_at_step_1000_without_termination():
     env = gym.make("rc_envs/cartpole-balance-v0")
+    assert env.spec.max_episode_steps == 1000
     env.reset(seed=0)
     zero = np.zeros(env.action_space.shape, dtype=np.float32)
     for step in range(1, 1001):
         _, _, terminated, truncated, _ = env.step(zero)
         assert not terminated
         assert truncated == (step == 1000)
+    # The env's own limit, without the TimeLimit wrapper, ends the episode at the same step.
+    core = env.unwrapped
+    core.reset(seed=0)
+    ends = [core.step(zero)[3] for _ in range(1000)]
+    assert ends.index(True) == 999
+
+
+def test_max_episode_steps_may_shorten_but_not_lengthen_episodes():
+    env = gym.make("rc_envs/finger-spin-v0", max_episode_steps=5)
+    assert env.spec.max_episode_steps == 5
+    env.reset(seed=0)
+    assert [env.step(np.zeros(2))[3] for _ in range(5)] == [False] * 4 + [True]
+    # No TimeLimit asked for: the env's own limit is still the spec's.
+    assert gym.make("rc_envs/finger-spin-v0", max_episode_steps=-1).spec.max_episode_steps == 1000
+    assert gym.make(env.spec).spec.max_episode_steps == 5  # re-made from its spec
+    with pytest.raises(ValueError, match="max_episode_steps=1001 cannot lengthen"):
+        gym.make("rc_envs/finger-spin-v0", max_episode_steps=1001)
+    with pytest.raises(ValueError, match="cannot lengthen"):
+        gym.make_vec("rc_envs/finger-spin-v0", num_envs=2, max_episode_steps=2000)
 
 
 def test_sync_vector_env_carries_terms_as_arrays():
@@ -173,6 +195,23 @@ def test_record_episode_statistics_and_render():
         done = terminated or truncated
     assert info["episode"]["l"] == 1000
     assert info["episode"]["r"] == pytest.approx(total)
+
+
+def test_close_frees_the_physics_and_is_idempotent():
+    env = gym.make("rc_envs/pendulum-swingup-v0", render_mode="rgb_array", width=32, height=24)
+    env.reset(seed=0)
+    env.render()
+    physics = env.unwrapped._physics
+    assert physics._contexts is not None  # the renderer's GL and MuJoCo contexts
+    env.close()
+    assert physics._contexts is None and not hasattr(physics, "_data")
+    env.close()  # closing twice is fine
+    for call in (env.render, lambda: env.step(np.zeros(1)), lambda: env.reset(seed=0)):
+        with pytest.raises(RuntimeError, match="closed"):
+            call()
+    never_rendered = gym.make("rc_envs/pendulum-swingup-v0")
+    never_rendered.close()
+    never_rendered.close()
 
 
 def test_env_pickles_and_keeps_its_state():

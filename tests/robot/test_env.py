@@ -50,7 +50,8 @@ def test_check_env_without_warnings():
 def test_contract_shapes_metadata_and_spec():
     env = gym.make(ID, w_c=0.1, base_terms="gp", render_mode="rgb_array")
     u = env.unwrapped
-    assert u.metadata["reward_family"] == "robot"
+    assert u.reward_spec.family == "robot"
+    assert u.metadata["reward_family"] == "robot"  # deprecated, kept for one release
     assert u.metadata["render_modes"] == ["rgb_array"] and u.metadata["render_fps"] == 10
     assert isinstance(u.reward_spec, RewardSpec)
     assert u.reward_spec.terms == ("goal", "progress", "velocity", "action", "path")
@@ -153,7 +154,8 @@ def test_moving_obstacles_move_and_can_collide():
 
 
 def test_timeout_truncates_with_outcome():
-    env = make(time_limit=25, max_episode_steps=25)
+    env = make(time_limit=25)
+    assert env.spec.max_episode_steps == 25 and env.unwrapped.time_limit == 25
     env.reset(seed=0, options={"layout": room([3.0, 6.0], [9.0, 6.0])})
     for i in range(25):
         _, _, term, trunc, info = env.step([0.0, 0.0])
@@ -164,9 +166,24 @@ def test_timeout_truncates_with_outcome():
 
 def test_default_time_limit_is_300_steps():
     env = make()
+    assert env.spec.max_episode_steps == 300
     env.reset(seed=0, options={"layout": room([3.0, 6.0], [9.0, 6.0])})
     steps, term, trunc, info = run(env, [0.0, 0.0], 400)
     assert steps == 300 and trunc and not term and info["outcome"] == "timeout"
+
+
+def test_time_limit_is_the_one_episode_limit():
+    assert gym.spec(ID).max_episode_steps is None  # the limit is the env's kwarg
+    # max_episode_steps may only repeat time_limit; -1 (no TimeLimit) keeps the env's own.
+    assert make(time_limit=40, max_episode_steps=40).spec.max_episode_steps == 40
+    assert make(time_limit=40, max_episode_steps=-1).spec.max_episode_steps == 40
+    assert gym.make(make(time_limit=40).spec).spec.max_episode_steps == 40  # re-made from its spec
+    for kwargs in ({"max_episode_steps": 100}, {"time_limit": 40, "max_episode_steps": 300}):
+        with pytest.raises(ValueError, match="time_limit"):
+            make(**kwargs)
+    envs = gym.make_vec(ID, num_envs=2, time_limit=30)
+    assert envs.get_attr("spec")[0].max_episode_steps == 30
+    envs.close()
 
 
 def rollout(env, seed, n=120, actions_seed=0):
