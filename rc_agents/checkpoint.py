@@ -31,12 +31,15 @@ def load(path: Path) -> dict[str, Any]:
 
 
 def rng_state(rng: np.random.Generator) -> dict[str, Any]:
-    """States of the run's numpy generator, python's ``random`` and torch's CPU generator."""
-    return {
+    """States of the run's numpy generator, python's ``random`` and torch's generators."""
+    state = {
         "numpy": rng.bit_generator.state,
         "python": random.getstate(),
         "torch": torch.get_rng_state(),
     }
+    if torch.cuda.is_initialized():
+        state["cuda"] = torch.cuda.get_rng_state_all()
+    return state
 
 
 def set_rng_state(rng: np.random.Generator, state: dict[str, Any]) -> None:
@@ -45,3 +48,5 @@ def set_rng_state(rng: np.random.Generator, state: dict[str, Any]) -> None:
     version, internal, gauss = state["python"]
     random.setstate((version, tuple(internal), gauss))
     torch.set_rng_state(state["torch"])
+    if "cuda" in state:
+        torch.cuda.set_rng_state_all(state["cuda"])

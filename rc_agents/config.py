@@ -10,11 +10,14 @@ what ``config.json`` records.
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Literal
+
+import torch
 
 
 @dataclass
@@ -25,6 +28,9 @@ class TrainArgs:
     """Gymnasium ID of an env that carries a RewardSpec (any rc_envs ID)."""
     w_c: float | None = None
     """constraint weight passed to the env as ``w_c`` (default: the env's own)."""
+    env_kwargs: tuple[str, ...] = ()
+    """further keyword arguments of ``gym.make`` as KEY=VALUE (VALUE parsed as JSON when it is, e.g.
+    ``base_terms=gpv time_limit=200``); written to config.json."""
     seed: int = 1
     """seed of numpy, torch, python and the env episodes; same seed on CPU -> same metrics."""
     total_timesteps: int = 1_000_000
@@ -37,6 +43,8 @@ class TrainArgs:
     """replay buffer capacity in rows (one per transition, plus one per episode end)."""
     batch_size: int = 128
     """minibatch size of every gradient step."""
+    hidden: tuple[int, ...] = (256, 256)
+    """hidden layer sizes of the actor and of each critic."""
     learning_rate: float = 3e-4
     """Adam learning rate of the actor, the critics (and alpha for SAC)."""
     tau: float = 0.005
@@ -69,6 +77,8 @@ class TrainArgs:
     """continue the run in this directory exactly from its checkpoint.pt (no other flags)."""
     progress: bool = True
     """show a progress bar (steps/s, phase, latest episode return)."""
+    device: Literal["auto", "cpu", "cuda"] = "auto"
+    """where networks, batches and the update live; auto: CUDA when available, else CPU."""
     torch_threads: int = 1
     """torch intra-op threads (0: torch's default). One is fastest for 2x256 nets at batch 128 on
     small CPUs and avoids thread oversubscription next to the simulator."""
@@ -76,6 +86,38 @@ class TrainArgs:
 
 class ConfigError(ValueError):
     """A flag value the agents cannot run with; raised before any work."""
+
+
+# Flags that cannot change a run's results: accepted next to --resume.
+RESUMABLE_FLAGS = ("resume", "progress")
+
+
+def parse_env_kwargs(pairs: tuple[str, ...] | list[str]) -> dict[str, Any]:
+    """``["k=v", ...]`` as a dict; each value is parsed as JSON when it is valid JSON, else kept as
+    a string (``time_limit=200`` -> 200, ``base_terms=gpv`` -> "gpv")."""
+    out: dict[str, Any] = {}
+    for pair in pairs:
+        key, sep, raw = pair.partition("=")
+        if not sep or not key.isidentifier():
+            raise ConfigError(f"--env-kwargs takes KEY=VALUE pairs, got {pair!r}")
+        if key in out:
+            raise ConfigError(f"--env-kwargs gives {key!r} twice")
+        if key == "w_c":
+            raise ConfigError("pass the constraint weight as --w-c, not in --env-kwargs")
+        try:
+            out[key] = json.loads(raw)
+        except json.JSONDecodeError:
+            out[key] = raw
+    return out
+
+
+def resolve_device(name: str) -> torch.device:
+    """The torch device of ``--device`` (``auto``: CUDA when available, else CPU)."""
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name == "cuda" and not torch.cuda.is_available():
+        raise ConfigError("--device cuda, but this torch build or machine has no CUDA device")
+    return torch.device(name)
 
 
 def check_common(args: TrainArgs) -> None:
@@ -110,6 +152,13 @@ def check_common(args: TrainArgs) -> None:
         raise ConfigError(f"--gamma must be in [0, 1), got {args.gamma}")
     if args.w_c is not None and not (math.isfinite(args.w_c) and args.w_c >= 0):
         raise ConfigError(f"--w-c must be a non-negative finite number, got {args.w_c}")
+    if not args.hidden or any(
+        not isinstance(h, int) or isinstance(h, bool) or h < 1 for h in args.hidden
+    ):
+        raise ConfigError(f"--hidden must be one or more positive integers, got {args.hidden}")
+    if args.device not in ("auto", "cpu", "cuda"):
+        raise ConfigError(f"--device must be auto, cpu or cuda, got {args.device!r}")
+    parse_env_kwargs(args.env_kwargs)
     if args.curriculum == "static":
         if args.switch_step is None:
             raise ConfigError("--curriculum static needs --switch-step (e.g. T/8, T/3 or T/2)")

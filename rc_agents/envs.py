@@ -20,13 +20,14 @@ class EnvError(ValueError):
     """An env ID or env that the agents cannot train on; the message says why."""
 
 
-def make_env(env_id: str, w_c: float | None = None) -> gym.Env:
-    """``gym.make(env_id)`` (with ``w_c`` if given) checked for a RewardSpec and Box spaces.
+def make_env(env_id: str, w_c: float | None = None, kwargs: dict | None = None) -> gym.Env:
+    """``gym.make(env_id, **kwargs)`` (with ``w_c`` if given) checked for a RewardSpec and Box
+    spaces.
 
-    Raises ``EnvError`` with a clear message for an unknown ID, an env without a RewardSpec or
-    non-Box spaces.
+    Raises ``EnvError`` with a clear message for an unknown ID, bad keyword arguments, an env
+    without a RewardSpec or non-Box spaces.
     """
-    kwargs = {} if w_c is None else {"w_c": w_c}
+    kwargs = {**(kwargs or {}), **({} if w_c is None else {"w_c": w_c})}
     try:
         env = gym.make(env_id, **kwargs)
     except gym.error.Error as e:  # NameNotFound, VersionNotFound, NamespaceNotFound, ...

@@ -24,7 +24,7 @@ import torch
 from torch import nn
 
 from rc_agents.config import ConfigError, TrainArgs, cli
-from rc_agents.nets import EnsembleMLP, adam, critic_step, polyak
+from rc_agents.nets import TwinCritic, adam, mlp, polyak
 from rc_agents.session import Session
 
 
@@ -69,11 +69,11 @@ def check_args(args: Args, env) -> None:
 
 
 class Actor(nn.Module):
-    """Deterministic policy: tanh MLP rescaled to the action Box."""
+    """Deterministic policy: a tanh MLP rescaled to the action Box."""
 
-    def __init__(self, obs_dim: int, action_dim: int, low: np.ndarray, high: np.ndarray):
+    def __init__(self, obs_dim: int, action_dim: int, low, high, hidden=(256, 256)):
         super().__init__()
-        self.net = EnsembleMLP(1, obs_dim, out_dim=action_dim)  # one member: the same MLP code
+        self.net = mlp(obs_dim, hidden, action_dim)
         low_t, high_t = torch.as_tensor(low), torch.as_tensor(high)
         self.register_buffer("action_scale", (high_t - low_t) / 2)
         self.register_buffer("action_bias", (high_t + low_t) / 2)
@@ -81,25 +81,23 @@ class Actor(nn.Module):
         self.register_buffer("high", high_t)
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        return torch.tanh(self.net(obs)[0]) * self.action_scale + self.action_bias
+        return torch.tanh(self.net(obs)) * self.action_scale + self.action_bias
 
 
 class RCTD3:
     """The networks, optimizers and update of RC-TD3."""
 
-    def __init__(self, obs_dim: int, action_dim: int, low: np.ndarray, high: np.ndarray, args):
+    def __init__(self, obs_dim: int, action_dim: int, low, high, args, device="cpu"):
         self.args = args
-        self.action_columns = slice(obs_dim, None)  # where the action sits in the critic's input
-        self.actor = Actor(obs_dim, action_dim, low, high)
-        self.critic = EnsembleMLP(2, obs_dim + action_dim)  # Q1 and Q2 as one batched network
+        self.device = torch.device(device)
+        hidden = tuple(args.hidden)
+        self._low, self._high = np.asarray(low, np.float32), np.asarray(high, np.float32)
+        self._noise_scale = (self._high.astype(np.float64) - self._low) / 2
+        self.actor = Actor(obs_dim, action_dim, low, high, hidden).to(self.device)
+        self.critic = TwinCritic(obs_dim + action_dim, hidden).to(self.device)  # Q1 and Q2
         self.actor_target = copy.deepcopy(self.actor)
         self.critic_target = copy.deepcopy(self.critic)
         self._make_optimizers()
-        self._pairs = (
-            list(self.critic_target.parameters()) + list(self.actor_target.parameters()),
-            list(self.critic.parameters()) + list(self.actor.parameters()),
-        )
-        self._noise_scale = self.actor.action_scale.numpy().astype(np.float64)
         self.updates = 0
         self._last_fit: float | None = None
         self._reset_stats()
@@ -109,77 +107,66 @@ class RCTD3:
         self.critic_opt = adam(self.critic.parameters(), self.args.learning_rate)
 
     def _reset_stats(self) -> None:
-        # Accumulated on-device: no host sync per update, one .item() per iteration.
-        self._fit_sum, self._fit_n = torch.zeros(()), 0
-        self._critic_sum, self._critic_n = torch.zeros(()), 0
+        # Accumulated on the device: no host sync per update, one .item() per iteration.
+        self._fit_sum = torch.zeros((), device=self.device)
+        self._critic_sum = torch.zeros((), device=self.device)
+        self._fit_n = self._critic_n = 0
 
     @torch.no_grad()
     def act(self, obs: np.ndarray) -> np.ndarray:
         """Deterministic action pi(s)."""
-        return self.actor(torch.as_tensor(obs, dtype=torch.float32)[None])[0].numpy()
+        obs_t = torch.as_tensor(obs, dtype=torch.float32, device=self.device)
+        return self.actor(obs_t[None])[0].cpu().numpy()
 
     def explore(self, obs: np.ndarray, sigma: float, rng: np.random.Generator) -> np.ndarray:
         """pi(s) + N(0, sigma * scale), clipped to the Box (Algorithm 1, TD3 branch)."""
         a = self.act(obs) + rng.normal(0.0, sigma * self._noise_scale)
-        return np.clip(a, self.actor.low.numpy(), self.actor.high.numpy()).astype(np.float32)
+        return np.clip(a, self._low, self._high).astype(np.float32)
 
     def update(self, batch: dict[str, torch.Tensor], weights: torch.Tensor) -> None:
-        """One gradient step on r_cr = terms @ weights (Eq. 2), computed on the sampled batch."""
-        reward = batch["terms"] @ weights
-        self.update_on_reward(
-            batch["obs"], batch["actions"], reward, batch["terminated"], batch["next_obs"]
-        )
-
-    @torch.no_grad()
-    def update_on_reward(self, obs, actions, reward, terminated, next_obs) -> None:
-        """The TD3 update for given rewards (shape ``(batch,)``).
-
-        Gradients are backpropagated through the MLPs by ``EnsembleMLP.backward`` (the same
-        gradients as autograd, with fewer ops and no graph); the loss derivatives are written out.
-        """
+        """One gradient step on r_cr = terms @ weights (Eq. 2: r_b in phase 0, r in phase 1)."""
         a = self.args
-        batch = obs.shape[0]
-        target = self.td_target(reward, terminated, next_obs)
-        # Critic: L = MSE(Q1, y) + MSE(Q2, y).
-        self._critic_sum += critic_step(
-            self.critic, self.critic_opt, torch.cat([obs, actions], 1), target
-        )
+        obs, actions, next_obs = batch["obs"], batch["actions"], batch["next_obs"]
+        reward = batch["terms"] @ weights
+        y = self.td_target(reward, batch["terminated"], next_obs)
+
+        # Critic: J_Q = sum_i MSE(Q_i(s, a), y) (Eq. 3).
+        q = self.critic(torch.cat([obs, actions], 1))  # (2, batch, 1)
+        critic_loss = (q - y).pow(2).mean(dim=(1, 2)).sum()
+        self.critic_opt.zero_grad()
+        critic_loss.backward()
+        self.critic_opt.step()
+        self._critic_sum += critic_loss.detach()
         self._critic_n += 1
         self.updates += 1
+
+        # Actor, every policy_delay critic steps: J_pi = -mean Q1(s, pi(s)) (Eq. 4); the critic
+        # is a constant here, so no critic gradients are computed.
         if self.updates % a.policy_delay == 0:
-            # Actor: J = -mean Q1(s, pi(s)) with pi(s) = tanh(u) * scale + bias, u the actor MLP's
-            # output; the critic's weights are constants here (only the actor steps).
-            u, actor_cache = self.actor.net.forward_cached(obs)
-            squashed = u.tanh()
-            pi = squashed * self.actor.action_scale + self.actor.action_bias
-            q1, q1_cache = self.critic.forward_cached(torch.cat([obs, pi[0]], 1), member=0)
-            grad_pi = self.critic.backward(
-                q1_cache,
-                torch.full_like(q1, -1.0 / batch),  # dJ/dQ1
-                member=0,
-                weight_grads=False,
-                input_columns=self.action_columns,
-            )
-            # d pi / du = scale * (1 - tanh(u)^2)
-            grad_u = grad_pi * self.actor.action_scale * (1.0 - squashed.square())
-            self.actor.net.backward(actor_cache, grad_u)
+            self.critic.requires_grad_(False)
+            actor_loss = -self.critic(torch.cat([obs, self.actor(obs)], 1), member=0).mean()
+            self.actor_opt.zero_grad()
+            actor_loss.backward()
             self.actor_opt.step()
-            polyak(*self._pairs, a.tau)
-            self._fit_sum -= q1.mean()
+            self.critic.requires_grad_(True)
+            polyak(self.critic_target, self.critic, a.tau)
+            polyak(self.actor_target, self.actor, a.tau)
+            self._fit_sum += actor_loss.detach()
             self._fit_n += 1
 
     @torch.no_grad()
     def td_target(self, reward, terminated, next_obs) -> torch.Tensor:
-        """y = r_cr + gamma (1 - terminated) min_i Q_targ,i(s', a~'), shape ``(batch, 1)``."""
+        """y = r_cr + gamma (1 - terminated) min_i Q_targ,i(s', a~'), shape ``(batch, 1)``, with
+        a~' = pi_targ(s') + clip(N(0, sigma~), -c, c) in units of the action half-range."""
         a = self.args
-        noise = torch.randn(next_obs.shape[0], self.actor.low.shape[0]) * a.policy_noise
-        noise = noise.clamp_(-a.noise_clip, a.noise_clip)
+        noise = torch.randn(next_obs.shape[0], self.actor.low.shape[0], device=self.device)
+        noise = (noise * a.policy_noise).clamp(-a.noise_clip, a.noise_clip)
         next_actions = self.actor_target(next_obs) + noise * self.actor.action_scale
         # Clamp with the full low/high vectors, not low[0]/high[0] (cleanrl #196).
         next_actions = torch.clamp(next_actions, self.actor.low, self.actor.high)
         q_next = self.critic_target(torch.cat([next_obs, next_actions], 1)).amin(0)
         # Bootstrap through truncation: only true terminal states stop it.
-        return torch.addcmul(reward[:, None], (1.0 - terminated)[:, None], q_next, value=a.gamma)
+        return reward[:, None] + a.gamma * (1.0 - terminated)[:, None] * q_next
 
     def end_iteration(self) -> dict[str, float | None]:
         """Means of the iteration's losses (the fit loss is kept for the next curriculum check)."""
@@ -195,7 +182,9 @@ class RCTD3:
 
     def reset_parameters(self) -> None:
         """Fresh networks, targets and optimizers (the paper's weight-reset ablation)."""
-        self.actor.net.reset_parameters()
+        for layer in self.actor.net:
+            if isinstance(layer, nn.Linear):
+                layer.reset_parameters()
         self.critic.reset_parameters()
         self.actor_target.load_state_dict(self.actor.state_dict())
         self.critic_target.load_state_dict(self.critic.state_dict())
@@ -223,7 +212,7 @@ def main(args: Args) -> dict:
     """Train RC-TD3; returns the run's summary (also in ``runs/<run_name>/summary.json``)."""
     run = Session.start(args, "rc_td3", DEFAULTS, check=check_args)
     args = run.args
-    agent = RCTD3(run.obs_dim, run.action_dim, run.low, run.high, args)
+    agent = RCTD3(run.obs_dim, run.action_dim, run.low, run.high, args, run.device)
     run.restore(agent)
 
     sigma_end = args.exploration_noise

@@ -24,6 +24,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import random
+import subprocess
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -33,16 +34,43 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from rc_agents import checkpoint
+from rc_agents import __version__, checkpoint
 from rc_agents.buffer import TermReplayBuffer
-from rc_agents.config import ConfigError, TrainArgs, changed_fields, check_common, resolve
+from rc_agents.config import (
+    RESUMABLE_FLAGS,
+    ConfigError,
+    TrainArgs,
+    changed_fields,
+    check_common,
+    parse_env_kwargs,
+    resolve,
+    resolve_device,
+)
 from rc_agents.curriculum import RewardCurriculum
 from rc_agents.envs import EpisodeTracker, make_env, reward_family
 from rc_agents.evaluation import evaluate
 from rc_agents.runlog import RunLogger, summarize
 from rc_envs import reward_spec_of
 
-CHECKPOINT_FORMAT = 1
+CHECKPOINT_FORMAT = 2  # 2: torch.optim.Adam state dicts, nn.Sequential actors
+
+
+def code_version() -> str:
+    """The package version, and the git commit when the code runs from a checkout ("+dirty" when
+    it has uncommitted changes), so a run records the code it ran."""
+    root = Path(__file__).resolve().parent.parent
+    try:
+        commit = subprocess.run(
+            ["git", "-C", str(root), "rev-parse", "--short=12", "HEAD"],
+            capture_output=True, text=True, timeout=10, check=True,
+        ).stdout.strip()  # fmt: skip
+        dirty = subprocess.run(
+            ["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True, text=True, timeout=10, check=True,
+        ).stdout.strip()  # fmt: skip
+    except (OSError, subprocess.SubprocessError):
+        return __version__
+    return f"{__version__}+g{commit}{'.dirty' if dirty else ''}"
 
 
 class Agent(Protocol):
@@ -70,6 +98,8 @@ class Session:
 
     def __init__(self, args: TrainArgs, algo: str, run_dir: Path, env, family: str | None):
         self.args, self.algo, self.run_dir = args, algo, run_dir
+        self.device = torch.device(args.device)
+        self.env_kwargs = parse_env_kwargs(args.env_kwargs)
         self.env, self.family = env, family
         self.spec = reward_spec_of(env)
         self.obs_dim = int(np.prod(env.observation_space.shape))
@@ -87,6 +117,7 @@ class Session:
             self.action_dim,
             self.spec.n_terms,
             obs_dtype=env.observation_space.dtype,
+            device=self.device,
         )
         self.curriculum = RewardCurriculum(
             self.spec,
@@ -95,6 +126,7 @@ class Session:
             patience=args.switch_patience,
             switch_step=args.switch_step,
             reset_on_switch=args.reset_on_switch,
+            device=self.device,
         )
         self.tracker = EpisodeTracker(self.spec)
         self.step = 0
@@ -129,23 +161,32 @@ class Session:
         """
         state = None
         if args.resume is not None:
-            extra = [f for f in changed_fields(args) if f != "resume"]
+            extra = [f for f in changed_fields(args) if f not in RESUMABLE_FLAGS]
             if extra:
                 flags = ", ".join("--" + f.replace("_", "-") for f in extra)
-                raise ConfigError(f"--resume continues a run with its saved flags; drop {flags}")
+                raise ConfigError(
+                    f"--resume continues a run with its saved flags; drop {flags} "
+                    f"(only {', '.join('--' + f for f in RESUMABLE_FLAGS[1:])} may be given)"
+                )
             run_dir = Path(args.resume)
             if not (run_dir / "checkpoint.pt").is_file():
                 raise ConfigError(f"--resume {run_dir}: no checkpoint.pt there")
             state = checkpoint.load(run_dir / "checkpoint.pt")
+            if state.get("format") != CHECKPOINT_FORMAT:
+                raise ConfigError(
+                    f"--resume {run_dir}: checkpoint format {state.get('format')}, this version "
+                    f"reads format {CHECKPOINT_FORMAT} (see CHANGELOG.md)"
+                )
             if state.get("algo") != algo:
                 raise ConfigError(
                     f"--resume {run_dir}: checkpoint is {state.get('algo')}, not {algo}"
                 )
-            args = type(args)(**{**state["args"], "resume": None})
+            args = type(args)(**{**state["args"], "resume": None, "progress": args.progress})
         check_common(args)
-        env = make_env(args.env_id, args.w_c)
+        device = resolve_device(args.device)
+        env = make_env(args.env_id, args.w_c, parse_env_kwargs(args.env_kwargs))
         family = reward_family(env)
-        args = resolve(args, family, defaults)
+        args = dataclasses.replace(resolve(args, family, defaults), device=device.type)
         if args.curriculum == "auto" and args.switch_threshold is None:
             env.close()
             raise ConfigError(
@@ -179,6 +220,7 @@ class Session:
             config = {
                 "algo": self.algo,
                 **dataclasses.asdict(self.args),
+                "env_kwargs": self.env_kwargs,
                 "reward_family": self.family,
                 "reward_spec": {
                     "terms": list(self.spec.terms),
@@ -190,6 +232,7 @@ class Session:
                 },
                 "obs_dim": self.obs_dim,
                 "action_dim": self.action_dim,
+                "code_version": code_version(),
             }
             with open(self.run_dir / "config.json", "w", encoding="utf-8") as f:
                 json.dump(config, f, indent=2)
@@ -347,7 +390,7 @@ class Session:
     def evaluate(self, agent: Agent) -> dict[str, float]:
         """Deterministic evaluation, logged as kind ``eval``."""
         if self._eval_env is None:
-            self._eval_env = make_env(self.args.env_id, self.args.w_c)
+            self._eval_env = make_env(self.args.env_id, self.args.w_c, self.env_kwargs)
         seed = self.args.seed * 1_000_003 + 7919 * self.iteration  # independent of the train RNGs
         result = evaluate(self._eval_env, agent.act, self.args.eval_episodes, seed)
         self.logger.log("eval", self.step, result)

@@ -2,15 +2,12 @@
 
 from __future__ import annotations
 
-import copy
-
 import numpy as np
 import pytest
 import torch
 
 from rc_agents import rc_sac, rc_td3
 from rc_agents.curriculum import RewardCurriculum
-from rc_agents.nets import polyak
 from rc_envs import RewardSpec
 
 SPEC = RewardSpec(
@@ -101,8 +98,8 @@ def test_td3_target_matches_hand_computation_and_stops_at_termination_only():
         a = agent.actor_target(batch["next_obs"])
         a = torch.max(torch.min(a, agent.actor.high), agent.actor.low)
         x = torch.cat([batch["next_obs"], a], 1)
-        q1 = agent.critic_target.forward_cached(x, member=0)[0][0]
-        q2 = agent.critic_target.forward_cached(x, member=1)[0][0]
+        q1 = agent.critic_target(x, member=0)[0]
+        q2 = agent.critic_target(x, member=1)[0]
         expected = reward[:, None] + 0.9 * (1 - batch["terminated"])[:, None] * torch.min(q1, q2)
     torch.testing.assert_close(target, expected, rtol=1e-5, atol=1e-5)
     done = batch["terminated"].bool()
@@ -147,17 +144,17 @@ def test_fit_loss_is_the_actor_loss_without_entropy(algo):
     torch.manual_seed(0)
     agent = make_agent(algo, policy_delay=1) if algo == "td3" else make_agent(algo)
     recorded = []
-    original = agent.critic.forward_cached
+    original = agent.critic.forward
 
     def spy(x, member=None):
-        out, cache = original(x, member)
-        if x.shape[1] == OBS + ACT and not torch.equal(x[:, OBS:], batch["actions"]):
+        out = original(x, member)
+        if not torch.equal(x[:, OBS:], batch["actions"]):
             # the actor's forward through the critic: TD3 uses Q1 only, SAC both
             assert member == (0 if algo == "td3" else None)
             recorded.append(-out.amin(0).mean().item())
-        return out, cache
+        return out
 
-    agent.critic.forward_cached = spy
+    agent.critic.forward = spy
     batch = make_batch()
     w = torch.tensor(SPEC.weights(), dtype=torch.float32)
     for _ in range(3):
@@ -183,97 +180,33 @@ def test_td3_policy_delay_updates_actor_every_second_step():
     assert not all(torch.equal(a, b) for a, b in zip(before, agent.actor.parameters(), strict=True))
 
 
-def autograd_mlp(net, x, member=None, constant=False):
-    """``net``'s forward on autograd (the reference for its hand-written backward)."""
-    pairs = list(zip(net.weights, net.biases, strict=True))
-    h = x.expand(net.n if member is None else 1, *x.shape)
-    for i, (w, b) in enumerate(pairs):
-        if member is not None:
-            w, b = w[member : member + 1], b[member : member + 1]
-        if constant:
-            w, b = w.detach(), b.detach()
-        h = torch.baddbmm(b, h, w)
-        if i < len(pairs) - 1:
-            h = h.relu()
-    return h
-
-
-def autograd_step(loss, module, opt):
-    params = list(module.parameters())
-    for p, g in zip(params, torch.autograd.grad(loss, params), strict=True):
-        p.grad = g
-    opt.step()
-
-
-def reference_td3_update(agent, batch, weights):
-    """RC-TD3's update written with autograd losses (the textbook form)."""
-    obs, a = batch["obs"], agent.args
-    target = agent.td_target(batch["terms"] @ weights, batch["terminated"], batch["next_obs"])
-    q = autograd_mlp(agent.critic, torch.cat([obs, batch["actions"]], 1))
-    autograd_step((q - target).pow(2).mean((1, 2)).sum(), agent.critic, agent.critic_opt)
-    agent.updates += 1
-    if agent.updates % a.policy_delay == 0:
-        pi = torch.tanh(autograd_mlp(agent.actor.net, obs)[0]) * agent.actor.action_scale
-        pi = pi + agent.actor.action_bias
-        q1 = autograd_mlp(agent.critic, torch.cat([obs, pi], 1), member=0, constant=True)
-        autograd_step(-q1.mean(), agent.actor, agent.actor_opt)
-        polyak(*agent._pairs, a.tau)
-
-
-def reference_sac_update(agent, batch, weights):
-    """RC-SAC's update written with autograd losses (the textbook form)."""
-    obs, a = batch["obs"], agent.args
-    alpha = agent.log_alpha.detach().exp()
-    reward = batch["terms"] @ weights
-    target = agent.td_target(reward, batch["terminated"], batch["next_obs"], alpha)
-    q = autograd_mlp(agent.critic, torch.cat([obs, batch["actions"]], 1))
-    autograd_step((q - target).pow(2).mean((1, 2)).sum(), agent.critic, agent.critic_opt)
-    pi = agent.actor.sample_from(autograd_mlp(agent.actor.net, obs)[0])
-    logp = pi.logp
-    q_pi = autograd_mlp(agent.critic, torch.cat([obs, pi.action], 1), constant=True).amin(0)
-    autograd_step((alpha * logp - q_pi).mean(), agent.actor, agent.actor_opt)
-    log_alpha = agent.log_alpha.detach().requires_grad_()
-    alpha_loss = (-log_alpha.exp() * (logp.detach() + agent.target_entropy)).mean()
-    agent.log_alpha.grad = torch.autograd.grad(alpha_loss, log_alpha)[0]
-    agent.alpha_opt.step()
-    with torch.no_grad():
-        agent.log_alpha.clamp_(min=agent.log_alpha_min)
-    polyak(*agent._pairs, a.tau)
-
-
 @pytest.mark.parametrize("algo", ["td3", "sac"])
-def test_update_equals_the_autograd_update(algo):
-    """The hand-written backward passes give the parameters the textbook autograd update gives."""
+def test_actor_step_computes_no_critic_gradients(algo):
+    """The critic is a constant in the actor loss: after an update its gradients are the critic
+    loss's alone (checked against a critic step taken by itself)."""
     torch.manual_seed(0)
-    agent = make_agent(algo)
-    reference = copy.deepcopy(agent)
-    initial = agent.actor.net.weights[1].detach().clone()
-    reference_update = reference_td3_update if algo == "td3" else reference_sac_update
+    agent = make_agent(algo, policy_delay=1) if algo == "td3" else make_agent(algo)
+    batch = make_batch()
     w = torch.tensor(SPEC.weights(), dtype=torch.float32)
-    for step in range(4):
-        batch = make_batch(terminated_every=3 + step)
-        torch.manual_seed(100 + step)  # the same target and policy noise for both
-        agent.update(batch, w)
-        torch.manual_seed(100 + step)
-        reference_update(reference, batch, w)
-    state, expected = agent.state_dict(), reference.state_dict()
-    for net in ("actor", "critic", "critic_target") + (("actor_target",) if algo == "td3" else ()):
-        for name, value in state[net].items():
-            torch.testing.assert_close(value, expected[net][name], rtol=1e-4, atol=1e-6, msg=name)
-    if algo == "sac":
-        torch.testing.assert_close(agent.log_alpha, reference.log_alpha, rtol=1e-5, atol=1e-7)
-    assert not torch.equal(state["actor"]["net.weights.1"], initial)  # the actor did step
+    grads = []
+    original = agent.critic_opt.step
+
+    def spy(*args, **kwargs):
+        grads.append([p.grad.clone() for p in agent.critic.parameters()])
+        return original(*args, **kwargs)
+
+    agent.critic_opt.step = spy
+    agent.update(batch, w)
+    after = [p.grad for p in agent.critic.parameters()]
+    assert all(torch.equal(a, g) for a, g in zip(after, grads[0], strict=True))
+    assert all(p.requires_grad for p in agent.critic.parameters())
 
 
-def test_sac_policy_head_backward_equals_autograd():
-    torch.manual_seed(3)
-    actor = make_agent("sac").actor
-    out = (torch.randn(B, 2 * ACT) * 3).requires_grad_()  # large values reach the tanh tails
-    grad_action = torch.randn(B, ACT)
-    torch.manual_seed(4)
-    pi = actor.sample_from(out)
-    (expected,) = torch.autograd.grad(0.7 * pi.logp.sum() + (pi.action * grad_action).sum(), out)
-    with torch.no_grad():
-        torch.manual_seed(4)
-        got = actor.backward(actor.sample_from(out), torch.tensor(0.7), grad_action)
-    torch.testing.assert_close(got, expected, rtol=1e-4, atol=1e-5)
+def test_optimizers_are_torch_optimizers_in_checkpoints():
+    agent = make_agent("sac")
+    for opt in (agent.actor_opt, agent.critic_opt, agent.alpha_opt):
+        assert isinstance(opt, torch.optim.Adam)
+    state = agent.state_dict()
+    fresh = make_agent("sac")
+    fresh.load_state_dict(state)
+    assert fresh.critic_opt.state_dict()["param_groups"] == state["critic_opt"]["param_groups"]

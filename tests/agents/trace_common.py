@@ -56,8 +56,14 @@ def pendulum_buffer() -> tuple[TermReplayBuffer, np.ndarray]:
     for _ in range(4000):
         action = rng.uniform(-2.0, 2.0, size=ACT).astype(np.float32)
         next_obs, _, terminated, truncated, info = env.step(action)
-        buffer.add(obs, action, spec.term_vector(info["reward_terms"]), terminated, next_obs,
-                   terminated or truncated)
+        buffer.add(
+            obs,
+            action,
+            spec.term_vector(info["reward_terms"]),
+            terminated,
+            next_obs,
+            terminated or truncated,
+        )
         obs = env.reset()[0] if terminated or truncated else next_obs
     env.close()
     return buffer, spec.weights()
@@ -78,8 +84,11 @@ def run_trace(agent, modules: dict[str, torch.nn.Module], algo: str) -> dict:
     torch.manual_seed(0)
     rng = np.random.default_rng(0)
     w = torch.as_tensor(weights, dtype=torch.float32)
-    keys = ("critic_loss", "actor_loss") if algo == "td3" else (
-        "critic_loss", "actor_loss", "fit_loss_iter", "entropy", "alpha")
+    keys = (
+        ("critic_loss", "actor_loss")
+        if algo == "td3"
+        else ("critic_loss", "actor_loss", "fit_loss_iter", "entropy", "alpha")
+    )
     losses: dict[str, list] = {k: [] for k in keys}
     sums = []
     for k in range(1, UPDATES + 1):
