@@ -1,151 +1,772 @@
-"""Aggregate finished runs into a table (and optionally a figure) of the paper's headline metric.
+"""The paper's tables and figures from a folder of finished runs.
 
-    python -m rc_agents.report runs/                      # markdown table to stdout
-    python -m rc_agents.report runs/ --out docs/results/table.md --figure docs/results/wc.png
+    python -m rc_agents.report runs/ --out report/
+    python -m rc_agents.report --runs-dir docs/results/runs --out docs/results
 
-Reads every ``runs/*/summary.json`` (with its ``config.json``), groups runs by algorithm, env,
-curriculum (mode and reset ablation) and ``w_c``, and reports over seeds the mean ± std of
-``return_report_last`` (the mean report-weight episode return over the last 50k training steps), of
-the base return, and the mean switch step.
+Reads every run directory below the runs folder that has ``config.json`` and ``summary.json``
+(``metrics.jsonl`` or ``metrics.jsonl.gz`` for the training curves) and writes under ``--out``:
+
+- ``tables/td3_dm.md``, ``tables/sac_dm.md``: the appendix layout, baseline and RC per ``w_c``,
+  mean ± std over seeds of ``return_report_last``, the paper's values beside ours;
+- ``tables/switch_steps.md``: the auto switch step per task and ``w_c`` (k steps);
+- ``tables/robot.md``: the mobile robot's return, r_b, r_c and success rate per ``w_c``;
+- ``tables/all_configs.md``: every configuration (static switches, reset ablations, ...);
+- ``tables/aggregate.md``: rliable's IQM and probability of improvement over tasks (needs the
+  ``report`` extra);
+- ``figures/*.png`` and ``report.md``, which holds the tables and links the figures.
+
+Runs are grouped by every flag except the seed and the flags that cannot change results
+(``IGNORED_KEYS``), so runs that differ in anything else (a static switch step, a budget,
+``env_kwargs``) are never averaged together. Tables are byte-for-byte reproducible from the runs.
+See docs/report.md.
 """
 
 from __future__ import annotations
 
+import gzip
 import json
 import math
 from collections import defaultdict
-from dataclasses import dataclass
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
-GROUP_KEYS = ("algo", "env_id", "curriculum", "reset_on_switch", "w_c")
+import numpy as np
+import tyro
+
+from rc_agents import paper_results, scores
+
+IGNORED_KEYS = frozenset(
+    {"seed", "run_name", "runs_dir", "resume", "progress", "torch_threads", "device"}
+    | {"eval_every", "eval_episodes", "checkpoint_every"}
+)
+"""config keys that cannot change the training data or are per-run by nature."""
+DERIVED_KEYS = frozenset({"algo", "reward_family", "reward_spec", "obs_dim", "action_dim"})
+"""config keys that follow from the env flags (``algo`` is kept separately)."""
+CURRICULUM_KEYS = ("curriculum", "switch_step", "reset_on_switch")
+"""flags that the variant label of a group (baseline, RC, static switch, reset) describes."""
+RC_KEYS = ("switch_threshold", "switch_patience")
+"""flags of the auto switch only; shown in the variant label where they vary."""
+UNUSED = {
+    "off": ("switch_threshold", "switch_patience", "switch_step", "reset_on_switch"),
+    "auto": ("switch_step",),
+    "static": ("switch_threshold", "switch_patience"),
+}
+"""flags a curriculum mode ignores: dropped from its settings so the baseline pairs with RC."""
+ALGO_NAMES = {"rc_td3": ("TD3", "RC-TD3"), "rc_sac": ("SAC", "RC-SAC")}
+"""algo -> (baseline name, curriculum name)."""
+MISSING = "–"
+
+
+def task_name(env_id: str) -> str:
+    """``rc_envs/finger-spin-v0`` -> ``finger-spin`` (the paper's task names)."""
+    name = env_id.rsplit("/", 1)[-1]
+    head, _, version = name.rpartition("-v")
+    return head if head and version.isdigit() else name
+
+
+@dataclass(frozen=True)
+class Run:
+    """One finished run: its directory, resolved settings and summary."""
+
+    path: Path
+    algo: str
+    family: str | None
+    seed: int | None
+    settings: dict[str, Any]
+    """config minus ``IGNORED_KEYS``, ``DERIVED_KEYS`` and the flags its curriculum ignores;
+    ``w_c`` resolved, dict values flattened to ``key.sub``."""
+    spec: dict[str, Any]
+    summary: dict[str, Any]
+    config: dict[str, Any]
+
+    def metrics(self, kind: str) -> list[dict[str, Any]]:
+        """The ``metrics.jsonl`` (or ``.jsonl.gz``) records of one kind; [] if absent."""
+        needle = f'"kind": "{kind}"'
+        for name, opener in (("metrics.jsonl", open), ("metrics.jsonl.gz", gzip.open)):
+            path = self.path / name
+            if path.exists():
+                with opener(path, "rt", encoding="utf-8") as f:
+                    return [json.loads(line) for line in f if needle in line]
+        return []
+
+
+def _flatten(config: dict[str, Any]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in config.items():
+        if isinstance(value, dict):
+            out.update({f"{key}.{k}": v for k, v in _flatten(value).items()})
+        else:
+            out[key] = value
+    return out
+
+
+def load_run(path: Path) -> Run:
+    """The run in directory ``path`` (which has ``config.json`` and ``summary.json``)."""
+    config = json.loads((path / "config.json").read_text(encoding="utf-8"))
+    summary = json.loads((path / "summary.json").read_text(encoding="utf-8"))
+    spec = config.get("reward_spec") or {}
+    settings = {k: v for k, v in config.items() if k not in IGNORED_KEYS and k not in DERIVED_KEYS}
+    if settings.get("w_c") is None:
+        settings["w_c"] = spec.get("w_c")
+    for key in UNUSED.get(settings.get("curriculum"), ()):
+        settings.pop(key, None)
+    return Run(
+        path=path,
+        algo=str(config.get("algo") or summary.get("algo")),
+        family=config.get("reward_family"),
+        seed=config.get("seed", summary.get("seed")),
+        settings=_flatten(settings),
+        spec=spec,
+        summary=summary,
+        config=config,
+    )
+
+
+def load_runs(runs_dir: Path) -> list[Run]:
+    """Every finished run below ``runs_dir`` (directories with config.json and summary.json)."""
+    paths = sorted(p.parent for p in Path(runs_dir).rglob("summary.json"))
+    return [load_run(p) for p in paths if (p / "config.json").exists()]
+
+
+def _key(value: Any) -> str:
+    return json.dumps(value, sort_keys=True)
+
+
+@dataclass(frozen=True)
+class Stat:
+    """Mean and sample standard deviation (0 for one value) of ``n`` values."""
+
+    mean: float
+    std: float
+    n: int
+
+    @classmethod
+    def of(cls, values: Iterable[float]) -> Stat | None:
+        """The statistic of the values, None if there are none."""
+        v = [float(x) for x in values]
+        if not v:
+            return None
+        mean = math.fsum(v) / len(v)
+        var = math.fsum((x - mean) ** 2 for x in v) / (len(v) - 1) if len(v) > 1 else 0.0
+        return cls(mean, math.sqrt(var), len(v))
+
+
+@dataclass(frozen=True)
+class Group:
+    """The runs of one configuration, one per seed, sorted by seed."""
+
+    algo: str
+    family: str | None
+    settings: dict[str, Any]
+    runs: tuple[Run, ...]
+
+    @property
+    def env_id(self) -> str:
+        return str(self.settings.get("env_id"))
+
+    @property
+    def task(self) -> str:
+        return task_name(self.env_id)
+
+    @property
+    def w_c(self) -> float:
+        return float(self.settings["w_c"])
+
+    @property
+    def curriculum(self) -> str:
+        return str(self.settings.get("curriculum"))
+
+    @property
+    def spec(self) -> dict[str, Any]:
+        return self.runs[0].spec
+
+    @property
+    def is_baseline(self) -> bool:
+        return self.curriculum == "off"
+
+    @property
+    def is_rc(self) -> bool:
+        """The paper's method: auto switch, nothing reset."""
+        return self.curriculum == "auto" and self.settings.get("reset_on_switch") == "none"
+
+    def values(self, fn: Callable[[Run], float | None]) -> list[float]:
+        """``fn`` of every run, Nones dropped."""
+        return [v for v in (fn(r) for r in self.runs) if v is not None]
+
+    def stat(self, metric: str | Callable[[Run], float | None]) -> Stat | None:
+        """Mean ± std over seeds of a summary key (or of ``fn(run)``)."""
+        fn = metric if callable(metric) else (lambda r: r.summary.get(metric))
+        return Stat.of(self.values(fn))
+
+    def switch_steps(self) -> list[float]:
+        """The switch step of every run that switched."""
+        return self.values(lambda r: r.summary.get("switch_step"))
+
+    def normalised(self) -> Callable[[Run], float | None] | None:
+        """Run -> normalised ``return_report_last`` (see ``rc_agents.scores``), None if undefined."""
+        steps = self.settings.get("env_kwargs.time_limit")
+        bounds = scores.return_bounds(self.spec, self.family, steps) if self.spec else None
+        if bounds is None:
+            return None
+
+        def fn(run: Run) -> float | None:
+            value = run.summary.get("return_report_last")
+            return None if value is None else scores.normalise(value, bounds)
+
+        return fn
+
+
+def group_runs(runs: Iterable[Run]) -> list[Group]:
+    """Runs grouped by everything but the seed, sorted by algo, family and settings."""
+    groups: dict[tuple, list[Run]] = defaultdict(list)
+    for run in runs:
+        groups[(run.algo, run.family, _key(run.settings))].append(run)
+    out = []
+    for (algo, family, _), members in groups.items():
+        members.sort(key=lambda r: (_key(r.seed), str(r.path)))
+        out.append(Group(algo, family, members[0].settings, tuple(members)))
+    return sorted(out, key=lambda g: (g.algo, str(g.family), g.env_id, _key(g.settings)))
+
+
+def _show(value: Any) -> str:
+    return value if isinstance(value, str) else json.dumps(value, sort_keys=True)
+
+
+@dataclass
+class Labels:
+    """Labels of the groups of one (algo, family): which settings tell them apart.
+
+    ``context`` names the differing flags outside the curriculum (budget, env kwargs, ...),
+    ``variant`` the curriculum: baseline, RC, static switch, reset, and differing switch rules.
+    """
+
+    groups: list[Group]
+    varying: list[str] = field(init=False)
+
+    def __post_init__(self) -> None:
+        keys = sorted({k for g in self.groups for k in g.settings} - {"env_id", "w_c"})
+        self.varying = []
+        for key in keys:
+            users = [g for g in self.groups if key not in UNUSED.get(g.curriculum, ())]
+            if len({_key(g.settings.get(key, MISSING)) for g in users}) > 1:
+                self.varying.append(key)
+
+    def _label(self, group: Group, keys: Iterable[str]) -> str:
+        return ", ".join(
+            f"{k}={_show(group.settings.get(k, MISSING))}"
+            for k in keys
+            if k in self.varying and k not in UNUSED.get(group.curriculum, ())
+        )
+
+    def context(self, group: Group) -> str:
+        """The differing flags outside the curriculum, e.g. ``total_timesteps=500000``."""
+        skip = set(CURRICULUM_KEYS) | set(RC_KEYS)
+        return self._label(group, [k for k in self.varying if k not in skip])
+
+    def switch_rule(self, group: Group) -> str:
+        """The differing flags of the auto switch, e.g. ``switch_threshold=-30.0``."""
+        return self._label(group, RC_KEYS)
+
+    def row(self, group: Group) -> str:
+        """The task, with the context and switch rule in brackets where they differ."""
+        extra = "; ".join(x for x in (self.context(group), self.switch_rule(group)) if x)
+        return f"{group.task} ({extra})" if extra else group.task
+
+    def variant(self, group: Group) -> str:
+        """``TD3``, ``RC-TD3``, ``RC-TD3 static T/8``, ``RC-TD3, reset weights``, ..."""
+        base, rc = ALGO_NAMES.get(group.algo, (f"{group.algo} off", group.algo))
+        s = group.settings
+        if group.is_baseline:
+            return base
+        name = rc
+        if group.curriculum == "static":
+            step, total = s.get("switch_step"), s.get("total_timesteps")
+            name += f" static {_fraction(step, total)}"
+        elif group.curriculum != "auto":
+            name += f" {group.curriculum}"
+        if s.get("reset_on_switch", "none") != "none":
+            name += f", reset {s['reset_on_switch']}"
+        extra = self.switch_rule(group)
+        return f"{name} ({extra})" if extra else name
+
+
+def _fraction(step: Any, total: Any) -> str:
+    """``T/8`` where the step is (nearly) a whole fraction of the budget, else ``12.5k``."""
+    if isinstance(step, (int, float)) and isinstance(total, (int, float)) and step > 0:
+        ratio = total / step
+        if abs(ratio - round(ratio)) < 0.01 * ratio:
+            return f"T/{round(ratio)}"
+    return f"{step / 1000:g}k" if isinstance(step, (int, float)) else str(step)
+
+
+def variant_order(group: Group) -> tuple:
+    """Baseline, auto, static (by step); within each, no reset before resets."""
+    mode = {"off": 0, "auto": 1, "static": 2}.get(group.curriculum, 3)
+    reset = {"none": 0, "weights": 1, "buffer": 2}.get(group.settings.get("reset_on_switch"), 0)
+    return (mode, float(group.settings.get("switch_step") or 0), reset)
+
+
+def partitions(groups: Iterable[Group]) -> dict[tuple[str, str | None], Labels]:
+    """Groups per (algo, family), each with its labels."""
+    parts: dict[tuple[str, str | None], list[Group]] = defaultdict(list)
+    for g in groups:
+        parts[(g.algo, g.family)].append(g)
+    return {k: Labels(v) for k, v in sorted(parts.items(), key=lambda kv: _key(kv[0]))}
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """Baseline and RC (auto switch, no reset) of one algo, task, context and w_c."""
+
+    algo: str
+    family: str | None
+    env_id: str
+    context: str
+    rc_label: str
+    w_c: float
+    baseline: Group | None
+    rc: Group | None
+
+    @property
+    def task(self) -> str:
+        return task_name(self.env_id)
+
+    @property
+    def row(self) -> str:
+        """The task, with the context and a non-default RC variant in brackets."""
+        extra = "; ".join(x for x in (self.context, self.rc_label) if x)
+        return f"{self.task} ({extra})" if extra else self.task
+
+
+def comparisons(groups: Iterable[Group]) -> list[Comparison]:
+    """Every baseline / RC pair of the groups (a side may be missing), sorted."""
+    out = []
+    for (algo, family), labels in partitions(groups).items():
+        cells: dict[tuple, dict[str, Group]] = defaultdict(dict)
+        rc_labels: dict[tuple, set[str]] = defaultdict(set)
+        for g in labels.groups:
+            if not (g.is_baseline or g.is_rc):
+                continue
+            where = (g.env_id, labels.context(g))
+            if g.is_rc:
+                label = labels.switch_rule(g)
+                rc_labels[where].add(label)
+                cells[(*where, label, g.w_c)]["rc"] = g
+        for g in labels.groups:
+            if g.is_baseline:
+                where = (g.env_id, labels.context(g))
+                for label in rc_labels[where] or {""}:
+                    cells[(*where, label, g.w_c)]["baseline"] = g
+        for (env_id, context, label, w_c), pair in cells.items():
+            out.append(
+                Comparison(
+                    algo, family, env_id, context, label, w_c, pair.get("baseline"), pair.get("rc")
+                )
+            )
+    return sorted(out, key=lambda c: (c.algo, str(c.family), c.row, c.w_c))
+
+
+# ----------------------------------------------------------------------------- tables
+
+
+def num(x: float, digits: int = 0) -> str:
+    """Fixed-point ``x`` without a negative zero."""
+    return f"{round(x, digits) + 0.0:.{digits}f}"
+
+
+def pm(mean: float, std: float, digits: int = 0) -> str:
+    """``mean ± std`` in fixed point."""
+    return f"{num(mean, digits)} ± {num(std, digits)}"
+
+
+def cell(stat: Stat | None, digits: int = 0, n: int | None = None) -> str:
+    """``mean ± std`` (the mean alone for one seed), with ``(n=k)`` where the seed count is not
+    ``n``."""
+    if stat is None:
+        return MISSING
+    text = num(stat.mean, digits) if stat.n < 2 else pm(stat.mean, stat.std, digits)
+    return text if n is None or stat.n == n else f"{text} (n={stat.n})"
+
+
+def marks(a: Stat | None, b: Stat | None) -> tuple[str, str]:
+    """The paper's marks of two cells: ``u`` on the higher mean, ``b`` (instead) where the
+    ±std bands do not overlap (both need 2+ seeds); ``""`` otherwise and on ties."""
+    if a is None or b is None or a.mean == b.mean:
+        return "", ""
+    hi, lo = (a, b) if a.mean > b.mean else (b, a)
+    mark = "b" if hi.n > 1 and lo.n > 1 and hi.mean - hi.std > lo.mean + lo.std else "u"
+    return (mark, "") if hi is a else ("", mark)
+
+
+def marked(text: str, mark: str) -> str:
+    """Markdown of a mark: bold or underlined."""
+    return {"b": f"**{text}**", "u": f"<u>{text}</u>"}.get(mark, text)
+
+
+def _table(header: list[str], rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(c.replace("|", "\\|") for c in row) + " |" for row in rows]
+    return "\n".join(lines) + "\n"
+
+
+def _common_n(groups: Iterable[Group | None]) -> int | None:
+    counts = [len(g.runs) for g in groups if g is not None]
+    return max(set(counts), key=lambda c: (counts.count(c), c)) if counts else None
+
+
+def _window(groups: Iterable[Group]) -> str:
+    windows = sorted({int(g.settings.get("summary_window", 50_000)) for g in groups})
+    return " / ".join(f"{w / 1000:g}k" for w in windows)
+
+
+def dm_table(groups: list[Group], algo: str) -> str | None:
+    """The appendix table of ``algo`` on DM Control (tab:td3_dm / tab:sac_dm), or None."""
+    comps = [c for c in comparisons(groups) if c.algo == algo and c.family == "dmc"]
+    if not comps:
+        return None
+    base_name, rc_name = ALGO_NAMES.get(algo, ("baseline", algo))
+    paper = paper_results.DM_RETURNS.get(algo, {})
+    paper_wcs = {w for cells in paper.values() for w in cells}
+    w_cs = sorted({c.w_c for c in comps})
+    n = _common_n(g for c in comps for g in (c.baseline, c.rc))
+    header = ["task"]
+    for w in w_cs:
+        header += [f"{base_name} w_c={w:g}", f"{rc_name} w_c={w:g}"]
+        if w in paper_wcs:
+            header += [f"paper {base_name} w_c={w:g}", f"paper {rc_name} w_c={w:g}"]
+    by_row: dict[str, dict[float, Comparison]] = defaultdict(dict)
+    for c in comps:
+        by_row[c.row][c.w_c] = c
+    rows = []
+    for row_name, per_wc in sorted(by_row.items()):
+        row = [row_name]
+        for w in w_cs:
+            c = per_wc.get(w)
+            b = c.baseline.stat("return_report_last") if c and c.baseline else None
+            r = c.rc.stat("return_report_last") if c and c.rc else None
+            mb, mr = marks(b, r)
+            row += [marked(cell(b, 0, n), mb), marked(cell(r, 0, n), mr)]
+            if w in paper_wcs:
+                cells = paper.get(c.task if c else "", {}).get(w)
+                if cells is None:
+                    row += [MISSING, MISSING]
+                else:
+                    pb, pr = (Stat(m, s, paper_results.SEEDS) for m, s in cells)
+                    mb, mr = marks(pb, pr)
+                    row += [marked(cell(pb), mb), marked(cell(pr), mr)]
+        rows.append(row)
+    all_groups = [g for c in comps for g in (c.baseline, c.rc) if g is not None]
+    return (
+        f"Episode return at the report weight w_c = 1 by training w_c: mean ± std over seeds "
+        f"({n} per cell unless marked n=) of each run's mean over the episodes that ended in its "
+        f"last {_window(all_groups)} steps. <u>Underlined</u>: the higher mean; **bold**: the "
+        f"±std bands do not overlap (the paper's marks, applied to its values too). Paper: "
+        f"its appendix table ({paper_results.SEEDS} seeds, 2M steps).\n\n" + _table(header, rows)
+    )
+
+
+def switch_mark(switched: int, seeds: int) -> str:
+    """The paper's marks of seeds that switched: none if all, * 3/4, † 2/4, else ``(k/n)``."""
+    if switched == seeds:
+        return ""
+    return {(3, 4): " *", (2, 4): " †"}.get((switched, seeds), f" ({switched}/{seeds})")
+
+
+def switch_cell(steps: list[float], seeds: int) -> str:
+    """Mean ± std of the switch steps in k steps, with the mark of how many seeds switched."""
+    if not steps:
+        return f"never (0/{seeds})"
+    stat = Stat.of(s / 1000 for s in steps)
+    assert stat is not None
+    return cell(stat) + switch_mark(len(steps), seeds)
+
+
+def switch_table(groups: list[Group]) -> str | None:
+    """Auto switch steps per algo, task and w_c (tab:autoswitch), or None without auto runs."""
+    sections = []
+    for (algo, family), labels in partitions(groups).items():
+        rc = [g for g in labels.groups if g.is_rc]
+        if not rc:
+            continue
+        _, rc_name = ALGO_NAMES.get(algo, ("", algo))
+        paper = paper_results.SWITCH_STEPS_K.get(algo, {}) if family == "dmc" else {}
+        w_cs = sorted({g.w_c for g in rc})
+        header = ["task"]
+        for w in w_cs:
+            header += [f"w_c={w:g}"] + ([f"paper w_c={w:g}"] if paper else [])
+        by_row: dict[tuple[str, str], dict[float, Group]] = defaultdict(dict)
+        for g in rc:
+            by_row[(labels.row(g), g.task)][g.w_c] = g
+        rows = []
+        for (row_name, task), per_wc in sorted(by_row.items()):
+            row = [row_name]
+            for w in w_cs:
+                g = per_wc.get(w)
+                row.append(MISSING if g is None else switch_cell(g.switch_steps(), len(g.runs)))
+                if paper:
+                    p = paper.get(task, {}).get(w)
+                    mark = "" if p is None else switch_mark(p[2], paper_results.SEEDS)
+                    row.append(MISSING if p is None else pm(p[0], p[1]) + mark)
+            rows.append(row)
+        sections.append(
+            f"### {rc_name}, {family or 'other'}: switch step [k steps]\n\n" + _table(header, rows)
+        )
+    if not sections:
+        return None
+    return (
+        "Env step of the automatic switch to the full reward, mean ± std over the seeds that "
+        "switched; * = 3 of 4 seeds switched, † = 2 of 4, (k/n) otherwise. Paper: its switch-step "
+        "table (RC-TD3, DM Control).\n\n" + "\n".join(sections)
+    )
+
+
+def all_configs_table(groups: list[Group]) -> str:
+    """Every configuration, one row each (static switches, resets, budgets, env kwargs...)."""
+    rows = []
+    for _, labels in partitions(groups).items():
+        for g in sorted(
+            labels.groups,
+            key=lambda g: (g.env_id, labels.context(g), g.w_c, variant_order(g), labels.variant(g)),
+        ):
+            norm = g.normalised()
+            switched = g.switch_steps()
+            rows.append(
+                [
+                    g.algo,
+                    g.task,
+                    labels.context(g) or MISSING,
+                    f"{g.w_c:g}",
+                    labels.variant(g),
+                    str(len(g.runs)),
+                    cell(g.stat("return_report_last"), 1),
+                    cell(g.stat("return_base_last"), 1),
+                    cell(g.stat(norm), 3) if norm else MISSING,
+                    MISSING if g.is_baseline else f"{len(switched)}/{len(g.runs)}",
+                    cell(Stat.of(s / 1000 for s in switched), 1),
+                ]
+            )
+    header = ["algo", "task", "settings", "w_c", "variant", "seeds", "return (report w_c)"]
+    header += ["base return", "normalised", "switched", "switch step [k]"]
+    return (
+        f"Every configuration of the runs (one row each; seeds averaged, nothing else): "
+        f"mean ± std over seeds of the last-{_window(groups)}-steps means. *settings*: the flags "
+        f"that tell the configurations of an algorithm apart.\n\n" + _table(header, rows)
+    )
+
+
+def constraint_return(run: Run) -> float | None:
+    """``r_c = sum_k constraint[k] * term_k`` of the last-window means (before ``w_c``)."""
+    return _weighted(run, run.spec.get("constraint", {}))
+
+
+def base_return(run: Run) -> float | None:
+    """``r_b = sum_k base[k] * term_k`` of the last-window means: the base group alone, the same
+    for every ``base_terms`` subset (the summary's ``return_base`` includes the subset)."""
+    return _weighted(run, run.spec.get("base", {}))
+
+
+def _weighted(run: Run, weights: dict[str, float]) -> float | None:
+    values = [run.summary.get(f"term/{k}_last") for k in weights]
+    if not weights or any(v is None for v in values):
+        return None
+    return math.fsum(w * v for w, v in zip(weights.values(), values, strict=True))
+
+
+ROBOT_METRICS: tuple[tuple[str, str | Callable[[Run], float | None], int], ...] = (
+    ("return (report w_c)", "return_report_last", 1),
+    ("r_b", base_return, 1),
+    ("r_c", constraint_return, 1),
+    ("success rate", "success_rate_last", 3),
+)
+"""(column, summary key or function of a run, decimals) of the robot table and figure."""
+
+
+def robot_table(groups: list[Group]) -> str | None:
+    """The mobile robot per algo, variant and w_c (the paper's robot figure as numbers)."""
+    rows, pooled = [], []
+    for (algo, family), labels in partitions(groups).items():
+        if family != "robot":
+            continue
+        for g in sorted(
+            labels.groups,
+            key=lambda g: (labels.context(g), variant_order(g), labels.variant(g), g.w_c),
+        ):
+            norm = g.normalised()
+            row = [labels.variant(g), labels.context(g) or MISSING, f"{g.w_c:g}", str(len(g.runs))]
+            row += [cell(g.stat(metric), digits) for _, metric, digits in ROBOT_METRICS]
+            row.append(cell(g.stat(norm), 3) if norm else MISSING)
+            row.append(
+                switch_cell(g.switch_steps(), len(g.runs)) if g.curriculum == "auto" else MISSING
+            )
+            rows.append(row)
+        rc_steps = [s / 1000 for g in labels.groups if g.is_rc for s in g.switch_steps()]
+        if rc_steps:
+            paper = paper_results.ROBOT_SWITCH_STEPS_K.get(algo)
+            pooled.append(
+                [
+                    ALGO_NAMES.get(algo, ("", algo))[1],
+                    cell(Stat.of(rc_steps)),
+                    MISSING if paper is None else pm(*paper),
+                ]
+            )
+    if not rows:
+        return None
+    header = ["variant", "settings", "w_c", "seeds"] + [name for name, _, _ in ROBOT_METRICS]
+    header += ["normalised", "switch step [k]"]
+    text = (
+        "Mean ± std over seeds of the last-window means; returns at the "
+        "report weight w_c = 0.1, r_b = the base group (goal + 0.25 progress), r_c = velocity + "
+        "action + path (before w_c).\n\n" + _table(header, rows)
+    )
+    if pooled:
+        text += "\nAuto switch step over all w_c [k steps]:\n\n"
+        text += _table(["algo", "ours", "paper"], pooled)
+    return text
+
+
+def score_matrices(comps: list[Comparison]) -> tuple[np.ndarray, np.ndarray] | None:
+    """Normalised scores (seeds x tasks) of the baselines and RCs of complete comparisons.
+
+    Each matrix keeps the lowest seed count over the tasks (runs sorted by seed), since rliable
+    needs one number of runs per task. None if a score is undefined or nothing is complete.
+    """
+    complete = [c for c in comps if c.baseline is not None and c.rc is not None]
+    columns: tuple[list[list[float]], list[list[float]]] = ([], [])
+    for c in complete:
+        for side, group in zip(columns, (c.baseline, c.rc), strict=True):
+            assert group is not None
+            norm = group.normalised()
+            if norm is None:
+                return None
+            side.append(group.values(norm))
+    if not complete or not all(all(col) for col in columns):
+        return None
+    base, rc = (np.array([col[: min(map(len, cols))] for col in cols]).T for cols in columns)
+    return base, rc
+
+
+def aggregate_table(groups: list[Group], reps: int, seed: int) -> str | None:
+    """rliable's IQM and probability of improvement over tasks per algo, family and w_c."""
+    sets: dict[tuple, list[Comparison]] = defaultdict(list)
+    for c in comparisons(groups):
+        sets[(c.algo, str(c.family), c.context, c.rc_label, c.w_c)].append(c)
+    rows = []
+    for (algo, family, context, rc_label, w_c), comps in sorted(sets.items()):
+        matrices = score_matrices(comps)
+        if matrices is None:
+            continue
+        agg = scores.aggregate(*matrices, reps=reps, seed=seed)
+        base_name, rc_name = ALGO_NAMES.get(algo, ("baseline", algo))
+        rows.append(
+            [
+                family,
+                f"{rc_name} vs {base_name}",
+                "; ".join(x for x in (context, rc_label) if x) or MISSING,
+                f"{w_c:g}",
+                str(matrices[0].shape[1]),
+                f"{matrices[0].shape[0]} / {matrices[1].shape[0]}",
+                *(_ci(v) for v in (agg.iqm_baseline, agg.iqm_rc, agg.improvement)),
+            ]
+        )
+    if not rows:
+        return None
+    header = ["family", "algo", "settings", "w_c", "tasks", "seeds (baseline / RC)"]
+    header += ["IQM baseline", "IQM RC", "P(RC > baseline)"]
+    return (
+        "Over tasks, on normalised returns at the report weight (0 worst, 1 best; see "
+        "docs/report.md): interquartile mean of all runs and the probability that RC beats the "
+        f"baseline on a task, with 95% stratified-bootstrap CIs ({reps} replicates, seed {seed}) "
+        "[rliable].\n\n" + _table(header, rows)
+    )
+
+
+def _ci(value: tuple[float, float, float]) -> str:
+    return f"{num(value[0], 3)} [{num(value[1], 3)}, {num(value[2], 3)}]"
+
+
+# ----------------------------------------------------------------------------- CLI
 
 
 @dataclass
 class ReportArgs:
     """Flags of the report."""
 
-    runs_dir: str = "runs"
-    """directory holding run directories (each with summary.json and config.json)."""
-    out: str | None = None
-    """write the markdown table here as well as to stdout."""
-    figure: str | None = None
-    """write a figure of return_report_last over w_c per (env, algo, curriculum) here."""
+    runs: Annotated[str | None, tyro.conf.Positional, tyro.conf.arg(metavar="RUNS_DIR")] = None
+    """folder holding run directories (each with config.json and summary.json)."""
+    runs_dir: str | None = None
+    """the same folder, as a flag (default: runs)."""
+    out: str = "report"
+    """write tables/, figures/ and report.md here."""
+    figures: bool = True
+    """draw the figures (matplotlib)."""
+    bootstrap_reps: int = 2000
+    """bootstrap replicates of the aggregate CIs."""
+    bootstrap_seed: int = 0
+    """seed of the bootstrap (fixed: the aggregate table is reproducible)."""
 
 
-def load_runs(runs_dir: Path) -> list[dict[str, Any]]:
-    """Summary plus config of every finished run under ``runs_dir`` (unfinished ones are skipped)."""
-    runs = []
-    for summary_path in sorted(Path(runs_dir).glob("*/summary.json")):
-        config_path = summary_path.with_name("config.json")
-        if not config_path.exists():
-            continue
-        config = json.loads(config_path.read_text())
-        summary = json.loads(summary_path.read_text())
-        w_c = config["w_c"] if config.get("w_c") is not None else config["reward_spec"]["w_c"]
-        runs.append({**summary, **{k: config.get(k) for k in GROUP_KEYS}, "w_c": w_c})
-    return runs
+TABLES = ("td3_dm", "sac_dm", "switch_steps", "robot", "aggregate", "all_configs")
+TITLES = {
+    "td3_dm": "RC-TD3 vs TD3 on DM Control",
+    "sac_dm": "RC-SAC vs SAC on DM Control",
+    "switch_steps": "Switch steps",
+    "robot": "Mobile robot",
+    "aggregate": "Aggregate over tasks",
+    "all_configs": "All configurations",
+}
 
 
-def _mean_std(values: list[float]) -> tuple[float, float]:
-    mean = sum(values) / len(values)
-    var = sum((v - mean) ** 2 for v in values) / (len(values) - 1) if len(values) > 1 else 0.0
-    return mean, math.sqrt(var)
+def tables(groups: list[Group], args: ReportArgs) -> dict[str, str]:
+    """Every table that the runs have data for, by name; notes what was skipped."""
+    out: dict[str, str | None] = {
+        "td3_dm": dm_table(groups, "rc_td3"),
+        "sac_dm": dm_table(groups, "rc_sac"),
+        "switch_steps": switch_table(groups),
+        "robot": robot_table(groups),
+    }
+    try:
+        import rliable  # noqa: F401
+    except ImportError:
+        print('note: aggregate skipped: rliable is not installed (pip install -e ".[report]")')
+    else:
+        out["aggregate"] = aggregate_table(groups, args.bootstrap_reps, args.bootstrap_seed)
+    out["all_configs"] = all_configs_table(groups)
+    return {k: v for k, v in out.items() if v is not None}
 
 
-def aggregate(runs: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """One row per group of ``GROUP_KEYS``: seeds, mean/std of the headline metric, switch steps."""
-    groups: dict[tuple, list[dict]] = defaultdict(list)
-    for run in runs:
-        groups[tuple(run.get(k) for k in GROUP_KEYS)].append(run)
-    rows = []
-    for key, members in sorted(groups.items(), key=lambda kv: tuple(map(str, kv[0]))):
-        row: dict[str, Any] = dict(zip(GROUP_KEYS, key, strict=True))
-        row["seeds"] = len(members)
-        for metric in ("return_report_last", "return_base_last"):
-            values = [m[metric] for m in members if m.get(metric) is not None]
-            row[metric] = _mean_std(values) if values else None
-        switches = [m["switch_step"] for m in members if m.get("switch_step") is not None]
-        row["switched"] = len(switches)
-        row["switch_step"] = sum(switches) / len(switches) if switches else None
-        rows.append(row)
-    return rows
-
-
-def markdown(rows: list[dict[str, Any]]) -> str:
-    """The rows as a markdown table."""
-
-    def ms(v):
-        return "–" if v is None else f"{v[0]:.1f} ± {v[1]:.1f}"
-
-    lines = [
-        "| algo | env | curriculum | reset | w_c | seeds | return (report w_c), last 50k | "
-        "base return | switched | mean switch step |",
-        "|---|---|---|---|---|---|---|---|---|---|",
-    ]
-    for r in rows:
-        switch = "–" if r["switch_step"] is None else f"{r['switch_step']:.0f}"
-        lines.append(
-            f"| {r['algo']} | {r['env_id']} | {r['curriculum']} | {r['reset_on_switch']} | "
-            f"{r['w_c']} | {r['seeds']} | {ms(r['return_report_last'])} | "
-            f"{ms(r['return_base_last'])} | {r['switched']}/{r['seeds']} | {switch} |"
-        )
-    return "\n".join(lines) + "\n"
-
-
-def figure(rows: list[dict[str, Any]], path: Path) -> None:
-    """return_report_last over w_c, one line per (env, algo, curriculum, reset)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    lines: dict[tuple, list] = defaultdict(list)
-    for r in rows:
-        if r["return_report_last"] is not None:
-            key = (r["env_id"], r["algo"], r["curriculum"], r["reset_on_switch"])
-            lines[key].append((r["w_c"], *r["return_report_last"]))
-    envs = sorted({k[0] for k in lines})
-    fig, axes = plt.subplots(
-        1, max(len(envs), 1), figsize=(4.5 * max(len(envs), 1), 3.5), squeeze=False
-    )
-    for ax, env in zip(axes[0], envs, strict=False):
-        for key, points in sorted(lines.items()):
-            if key[0] != env:
-                continue
-            points.sort()
-            w, mean, std = zip(*points, strict=True)
-            ax.errorbar(w, mean, yerr=std, marker="o", capsize=3, label=" ".join(key[1:]))
-        ax.set_title(env, fontsize=9)
-        ax.set_xlabel("w_c")
-        ax.set_ylabel("return at report w_c (last 50k steps)")
-        ax.legend(fontsize=7)
-        ax.grid(alpha=0.3)
-    fig.tight_layout()
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
-
-def main(args: ReportArgs) -> str:
-    """Print (and optionally write) the table; returns it."""
-    runs = load_runs(Path(args.runs_dir))
+def main(args: ReportArgs) -> dict[str, str]:
+    """Write the tables, figures and report.md; returns the tables by name."""
+    runs_dir = Path(args.runs or args.runs_dir or "runs")
+    runs = load_runs(runs_dir)
     if not runs:
-        raise SystemExit(
-            f"error: no finished runs (summary.json + config.json) under {args.runs_dir}"
-        )
-    rows = aggregate(runs)
-    table = markdown(rows)
-    print(table, end="")
-    if args.out:
-        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.out).write_text(table)
-    if args.figure:
-        figure(rows, Path(args.figure))
-    return table
+        raise SystemExit(f"error: no finished runs (summary.json + config.json) under {runs_dir}")
+    groups = group_runs(runs)
+    out = Path(args.out)
+    (out / "tables").mkdir(parents=True, exist_ok=True)
+    written = tables(groups, args)
+    for name, text in written.items():
+        (out / "tables" / f"{name}.md").write_text(f"# {TITLES[name]}\n\n{text}", encoding="utf-8")
+    figure_paths: list[Path] = []
+    if args.figures:
+        from rc_agents import figures
+
+        figure_paths = figures.draw_all(groups, out / "figures")
+    doc = ["# Results\n", f"{len(runs)} runs in {len(groups)} configurations.\n"]
+    for name in TABLES:
+        if name in written:
+            doc.append(f"## {TITLES[name]}\n\n{written[name]}")
+    if figure_paths:
+        doc.append("## Figures\n")
+        doc += [f"![{p.stem}](figures/{p.name})\n" for p in figure_paths]
+    (out / "report.md").write_text("\n".join(doc), encoding="utf-8")
+    print(f"{len(runs)} runs in {len(groups)} configurations from {runs_dir}")
+    print(f"wrote {out / 'report.md'}, tables: {', '.join(written)}")
+    if figure_paths:
+        print(f"figures: {', '.join(p.name for p in figure_paths)}")
+    return written
 
 
 if __name__ == "__main__":
-    import tyro
-
     main(tyro.cli(ReportArgs))

@@ -1,0 +1,246 @@
+"""The report's figures (matplotlib without pyplot, so no global backend is touched).
+
+- ``scatter_<algo>_<family>.png``: the paper's Fig. 1 a), RC against the baseline per task, one
+  panel per training ``w_c``, normalised return at the report weight (raw where undefined);
+- ``curves_<algo>_<task>[__<settings>].png``: training curves, one panel per ``w_c``, one line per
+  variant (baseline, RC, static switches, resets): the median over seeds with the interquartile
+  band of the report-weight episode return as a running mean over the summary window (50k steps),
+  and each seed's switch step as a dashed line;
+- ``robot.png``: the mobile robot's return, r_b, r_c and success rate over ``w_c``, mean ± std.
+"""
+
+from __future__ import annotations
+
+import re
+from collections import defaultdict
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from rc_agents.report import (
+    ALGO_NAMES,
+    ROBOT_METRICS,
+    Group,
+    comparisons,
+    partitions,
+    variant_order,
+)
+
+CURVE_POINTS = 200
+"""points of a training curve."""
+CURVE_LEGEND = "variant (seeds): median, IQR\ndashed: switch steps"
+
+
+def running_mean(
+    steps: np.ndarray, values: np.ndarray, grid: np.ndarray, window: float
+) -> np.ndarray:
+    """Mean of the ``values`` whose ``steps`` lie in ``(g - window, g]`` for each ``g`` of
+    ``grid``; NaN where there are none. ``steps`` must be sorted."""
+    sums = np.concatenate([[0.0], np.cumsum(values, dtype=np.float64)])
+    hi = np.searchsorted(steps, grid, side="right")
+    lo = np.searchsorted(steps, grid - window, side="right")
+    count = hi - lo
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(count > 0, (sums[hi] - sums[lo]) / np.maximum(count, 1), np.nan)
+
+
+@dataclass(frozen=True)
+class Curve:
+    """Median and interquartile band over seeds of one group's running-mean return."""
+
+    steps: np.ndarray
+    median: np.ndarray
+    q25: np.ndarray
+    q75: np.ndarray
+    switches: tuple[float, ...]
+
+
+def curve(group: Group, metric: str = "return_report") -> Curve | None:
+    """The training curve of ``group`` from its runs' episode records (None without any).
+
+    The grid spans the budget; points where a seed has no episode in the window are left out.
+    """
+    total = group.settings.get("total_timesteps")
+    window = float(group.settings.get("summary_window", 50_000))
+    per_seed = []
+    for run in group.runs:
+        episodes = [e for e in run.metrics("episode") if e.get(metric) is not None]
+        if episodes:
+            per_seed.append(
+                (
+                    np.array([e["step"] for e in episodes], dtype=np.float64),
+                    np.array([e[metric] for e in episodes], dtype=np.float64),
+                )
+            )
+    if not per_seed:
+        return None
+    end = float(total) if total else max(s[-1] for s, _ in per_seed)
+    grid = np.linspace(end / CURVE_POINTS, end, CURVE_POINTS)
+    order = [np.argsort(s, kind="stable") for s, _ in per_seed]
+    means = np.array(
+        [running_mean(s[o], v[o], grid, window) for (s, v), o in zip(per_seed, order, strict=True)]
+    )
+    keep = np.all(np.isfinite(means), axis=0)
+    if not keep.any():
+        return None
+    means = means[:, keep]
+    return Curve(
+        steps=grid[keep],
+        median=np.median(means, axis=0),
+        q25=np.percentile(means, 25, axis=0),
+        q75=np.percentile(means, 75, axis=0),
+        switches=tuple(group.switch_steps()),
+    )
+
+
+def _slug(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.=-]+", "_", text).strip("_")
+
+
+def _save(fig: Figure, path: Path) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    return path
+
+
+def _grid(n: int, width: float = 4.2, height: float = 3.2, cols: int = 3) -> tuple[Figure, list]:
+    cols = min(n, cols)
+    rows = -(-n // cols)
+    fig = Figure(figsize=(width * cols, height * rows))
+    axes = fig.subplots(rows, cols, squeeze=False).ravel().tolist()
+    for ax in axes[n:]:
+        ax.set_visible(False)
+    return fig, axes[:n]
+
+
+def scatter_figures(groups: list[Group], out_dir: Path) -> list[Path]:
+    """Fig. 1 a) per (algo, family): RC against the baseline, one point per task."""
+    sets: dict[tuple, list] = defaultdict(list)
+    for c in comparisons(groups):
+        if c.baseline is not None and c.rc is not None:
+            sets[(c.algo, str(c.family))].append(c)
+    paths = []
+    for (algo, family), comps in sorted(sets.items()):
+        normalised = all(g.normalised() is not None for c in comps for g in (c.baseline, c.rc))
+        w_cs = sorted({c.w_c for c in comps})
+        fig, axes = _grid(len(w_cs), width=4.4, height=4.2)
+        base_name, rc_name = ALGO_NAMES.get(algo, ("baseline", algo))
+        what = "normalised return" if normalised else "return (raw: no normalisation defined)"
+        for ax, w in zip(axes, w_cs, strict=True):
+            points = []
+            for c in (c for c in comps if c.w_c == w):
+                xy = []
+                for g in (c.baseline, c.rc):
+                    norm = g.normalised()
+                    stat = g.stat(norm if normalised and norm else "return_report_last")
+                    xy.append(np.nan if stat is None else stat.mean)
+                points.append((c.row, *xy))
+            xs = np.array([p[1] for p in points])
+            ys = np.array([p[2] for p in points])
+            ax.scatter(xs, ys, marker="x", color="C3")
+            for label, x, y in points:
+                ax.annotate(label, (x, y), fontsize=6, xytext=(3, 3), textcoords="offset points")
+            finite = np.concatenate([xs, ys])
+            finite = finite[np.isfinite(finite)]
+            lo, hi = (0.0, 1.0) if normalised or not finite.size else (np.inf, -np.inf)
+            if finite.size:
+                lo, hi = min(lo, finite.min()), max(hi, finite.max())
+            pad = 0.05 * (hi - lo or 1.0)
+            ax.plot([lo - pad, hi + pad], [lo - pad, hi + pad], color="0.5", lw=1, ls="--")
+            ax.set_xlim(lo - pad, hi + pad)
+            ax.set_ylim(lo - pad, hi + pad)
+            ax.set_aspect("equal")
+            ax.set_title(f"w_c = {w:g}", fontsize=10)
+            ax.set_xlabel(f"{base_name}: {what}", fontsize=8)
+            ax.set_ylabel(f"{rc_name}: {what}", fontsize=8)
+            ax.grid(alpha=0.3)
+        fig.suptitle(f"{rc_name} vs {base_name} ({family}), report weight, last-window mean")
+        paths.append(_save(fig, out_dir / f"scatter_{algo}_{family}.png"))
+    return paths
+
+
+def curve_figures(groups: list[Group], out_dir: Path) -> list[Path]:
+    """Training curves per (algo, task, settings): panels per w_c, a line per variant."""
+    paths = []
+    for (algo, _), labels in partitions(groups).items():
+        figs: dict[tuple[str, str], list[Group]] = defaultdict(list)
+        for g in labels.groups:
+            figs[(g.env_id, labels.context(g))].append(g)
+        for (_, context), members in sorted(figs.items(), key=lambda kv: kv[0]):
+            curves = {id(g): curve(g) for g in members}
+            w_cs = sorted({g.w_c for g in members if curves[id(g)] is not None})
+            if not w_cs:
+                continue
+            fig, axes = _grid(len(w_cs))
+            task = members[0].task
+            for ax, w in zip(axes, w_cs, strict=True):
+                panel = sorted(
+                    (g for g in members if g.w_c == w and curves[id(g)] is not None),
+                    key=lambda g: (variant_order(g), labels.variant(g)),
+                )
+                for i, g in enumerate(panel):
+                    c, color = curves[id(g)], f"C{i % 10}"
+                    assert c is not None
+                    label = f"{labels.variant(g)} ({len(g.runs)})"
+                    ax.plot(c.steps, c.median, color=color, lw=1.3, label=label)
+                    ax.fill_between(c.steps, c.q25, c.q75, color=color, alpha=0.2, lw=0)
+                    for s in c.switches:
+                        ax.axvline(s, color=color, ls="--", lw=0.8, alpha=0.7)
+                ax.set_title(f"w_c = {w:g}", fontsize=10)
+                ax.set_xlabel("env steps", fontsize=8)
+                ax.set_ylabel("return at report w_c, running mean", fontsize=8)
+                ax.legend(fontsize=6, title=CURVE_LEGEND, title_fontsize=6)
+                ax.grid(alpha=0.3)
+            fig.suptitle(f"{algo} {task} ({context})" if context else f"{algo} {task}", fontsize=10)
+            name = f"curves_{algo}_{task}" + (f"__{_slug(context)}" if context else "")
+            paths.append(_save(fig, out_dir / f"{_slug(name)}.png"))
+    return paths
+
+
+def robot_figures(groups: list[Group], out_dir: Path) -> list[Path]:
+    """The paper's robot figure: per metric a panel, a line per algo and variant over w_c."""
+    lines: dict[tuple, list[Group]] = defaultdict(list)
+    for (_, family), labels in partitions(groups).items():
+        if family != "robot":
+            continue
+        for g in labels.groups:
+            context = labels.context(g)
+            name = labels.variant(g) + (f" ({context})" if context else "")
+            lines[(variant_order(g)[0] > 0, g.algo, name)].append(g)
+    if not lines:
+        return []
+    fig, axes = _grid(len(ROBOT_METRICS), width=4.0, height=3.3, cols=4)
+    for ax, (title, metric, _) in zip(axes, ROBOT_METRICS, strict=True):
+        for i, key in enumerate(sorted(lines)):
+            stats = [(g.w_c, g.stat(metric)) for g in sorted(lines[key], key=lambda g: g.w_c)]
+            points = [(w, s.mean, s.std) for w, s in stats if s is not None]
+            if points:
+                w, mean, std = zip(*points, strict=True)
+                ax.errorbar(
+                    w,
+                    mean,
+                    yerr=std,
+                    marker="o",
+                    ms=3,
+                    capsize=3,
+                    color=f"C{i % 10}",
+                    label=key[-1],
+                )
+        ax.set_title(title, fontsize=10)
+        ax.set_xlabel("training w_c", fontsize=8)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7)
+    fig.suptitle("Mobile robot: last-window means at report w_c = 0.1, mean ± std over seeds")
+    return [_save(fig, out_dir / "robot.png")]
+
+
+def draw_all(groups: list[Group], out_dir: Path) -> list[Path]:
+    """Every figure the runs have data for; returns their paths."""
+    return (
+        scatter_figures(groups, out_dir)
+        + curve_figures(groups, out_dir)
+        + robot_figures(groups, out_dir)
+    )

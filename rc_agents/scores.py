@@ -1,0 +1,135 @@
+"""Normalised returns ("0 worst, 1 best", as the paper reports them) and rliable's aggregates.
+
+A run's episode return at the report weight is normalised by the lowest and highest return an
+episode can have under its reward spec: each term has a known range per step, and its weight at the
+report weight ``w_k = base[k] + report_w_c * constraint[k]`` scales it. A dense term is paid every
+step, so it adds ``episode_steps * [min, max](w_k * low, w_k * high)``; a sparse bonus (the robot's
+goal) is paid at most once and adds ``[min, max](w_k * low, w_k * high)``. Then
+
+    normalised = (R - R_min) / (R_max - R_min)
+
+- DM Control (report w_c 1, 1000 steps): task in [0, 1], action -|a|_1/d in [-1, 0], so
+  ``(R + 1000) / 2000``.
+- Mobile robot (report w_c 0.1, 300 steps or ``env_kwargs.time_limit``): goal 100 once, progress,
+  velocity, action, path each in [-1, 1] per step at weights 0.25, 0.1, 0.1, 0.1, so
+  ``R_min = -165``, ``R_max = 265`` (loose: no episode earns all of both at once).
+
+A family not in ``TERM_RANGES`` (or a spec with a term it does not list) has no normalised value.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class TermRange:
+    """The values a reward term takes: per step, or once per episode for a sparse bonus."""
+
+    low: float
+    high: float
+    once: bool = False
+
+
+TERM_RANGES: dict[str, dict[str, TermRange]] = {
+    "dmc": {"task": TermRange(0.0, 1.0), "action": TermRange(-1.0, 0.0)},
+    "robot": {
+        "goal": TermRange(0.0, 100.0, once=True),
+        "progress": TermRange(-1.0, 1.0),
+        "velocity": TermRange(-1.0, 1.0),
+        "action": TermRange(-1.0, 1.0),
+        "path": TermRange(-1.0, 1.0),
+    },
+}
+"""family -> term -> range (the terms' definitions in docs/envs.md and DESIGN.md)."""
+
+EPISODE_STEPS: dict[str, int] = {"dmc": 1000, "robot": 300}
+"""family -> steps of a full episode (a ``time_limit`` env kwarg overrides it)."""
+
+
+def return_bounds(
+    spec: Mapping[str, Any], family: str | None, episode_steps: int | None = None
+) -> tuple[float, float] | None:
+    """Lowest and highest episode return at the spec's ``report_w_c``, or None if unknown.
+
+    ``spec`` is the ``reward_spec`` of a ``config.json``; ``episode_steps`` defaults to the
+    family's ``EPISODE_STEPS``.
+    """
+    ranges = TERM_RANGES.get(family or "")
+    if ranges is None or any(term not in ranges for term in spec["terms"]):
+        return None
+    steps = EPISODE_STEPS[family] if episode_steps is None else episode_steps
+    low = high = 0.0
+    for term in spec["terms"]:
+        weight = spec["base"].get(term, 0.0) + spec["report_w_c"] * spec["constraint"].get(
+            term, 0.0
+        )
+        r = ranges[term]
+        lo, hi = sorted((weight * r.low, weight * r.high))
+        times = 1 if r.once else steps
+        low, high = low + times * lo, high + times * hi
+    return (low, high) if high > low else None
+
+
+def probability_of_improvement(scores_x: np.ndarray, scores_y: np.ndarray) -> float:
+    """P(X > Y) per task (ties count half), averaged over tasks: rliable's
+    ``metrics.probability_of_improvement`` (Mann-Whitney U / (n_x n_y)) without a scipy call per
+    task, so that thousands of bootstrap replicates take a second.
+    """
+    x, y = scores_x[:, None, :], scores_y[None, :, :]
+    per_task = np.mean((x > y) + 0.5 * (x == y), axis=(0, 1))
+    return float(np.mean(per_task))
+
+
+def normalise(value: float, bounds: tuple[float, float]) -> float:
+    """``value`` mapped affinely so that ``bounds`` become 0 and 1."""
+    return (value - bounds[0]) / (bounds[1] - bounds[0])
+
+
+@dataclass(frozen=True)
+class Aggregate:
+    """rliable estimates over tasks: point value and 95% CI of each."""
+
+    iqm_baseline: tuple[float, float, float]
+    iqm_rc: tuple[float, float, float]
+    improvement: tuple[float, float, float]
+    """probability that RC scores higher than the baseline on a task, averaged over tasks."""
+
+
+def aggregate(baseline: np.ndarray, rc: np.ndarray, reps: int = 2000, seed: int = 0) -> Aggregate:
+    """IQM of both score matrices (runs x tasks) and P(RC > baseline), stratified bootstrap CIs.
+
+    Deterministic for a given ``seed``. Needs the ``report`` extra (rliable).
+    """
+    from rliable import library as rly
+    from rliable import metrics
+
+    def iqm(scores: np.ndarray) -> np.ndarray:
+        return np.array([metrics.aggregate_iqm(scores)])
+
+    # rliable draws its resamples from numpy's global RNG (np.random.choice), whatever
+    # random_state says: seed it for each estimate and restore it afterwards.
+    state = np.random.get_state()  # noqa: NPY002
+    try:
+        np.random.seed(seed)  # noqa: NPY002
+        points, cis = rly.get_interval_estimates({"baseline": baseline, "rc": rc}, iqm, reps=reps)
+        np.random.seed(seed)  # noqa: NPY002
+        p_point, p_ci = rly.get_interval_estimates(
+            {"rc>baseline": (rc, baseline)}, probability_of_improvement, reps=reps
+        )
+    finally:
+        np.random.set_state(state)  # noqa: NPY002
+
+    def triple(point: Any, ci: Any) -> tuple[float, float, float]:
+        ci = np.asarray(ci, dtype=np.float64).reshape(-1)
+        return float(np.asarray(point).reshape(-1)[0]), float(ci[0]), float(ci[-1])
+
+    return Aggregate(
+        iqm_baseline=triple(points["baseline"], cis["baseline"]),
+        iqm_rc=triple(points["rc"], cis["rc"]),
+        improvement=triple(p_point["rc>baseline"], p_ci["rc>baseline"]),
+    )
