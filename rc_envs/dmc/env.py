@@ -85,6 +85,7 @@ class DMControlEnv(gym.Env):
     - v0: initial version.
     """
 
+    # "reward_family" is deprecated (removed in the next release): use reward_spec.family.
     metadata = {"render_modes": ["rgb_array"], "reward_family": "dmc"}
 
     def __init__(

@@ -130,6 +130,7 @@ class MobileRobotEnv(gym.Env):
     - v0: initial version.
     """
 
+    # "reward_family" is deprecated (removed in the next release): use reward_spec.family.
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10, "reward_family": "robot"}
 
     def __init__(
