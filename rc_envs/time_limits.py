@@ -1,10 +1,10 @@
-"""Episode limits: ``env.spec.max_episode_steps`` of every rc_envs ID is the step it truncates at.
+"""Episode limits: ``env.spec.max_episode_steps`` of an rc_envs ID is the step it truncates at.
 
-Each env truncates by itself after ``env.unwrapped.time_limit`` steps (DM Control: dm_control's
-own 1000; the robot: its ``time_limit`` kwarg, so the last step reports its outcome). Every ID is
-registered with :func:`apply_time_limit` as an ``additional_wrappers`` entry, which runs at the end
-of ``gym.make``, after the ``TimeLimit`` of ``max_episode_steps`` (registered or passed), and
-makes that wrapper agree with the env.
+An env that truncates by itself after ``env.unwrapped.time_limit`` steps (DM Control: dm_control's
+own 1000; the robot: its ``time_limit`` kwarg, so the last step reports its outcome) registers
+:func:`apply_time_limit` as an ``additional_wrappers`` entry (:func:`time_limit_wrapper`). It runs
+at the end of ``gym.make``, after the ``TimeLimit`` of ``max_episode_steps`` (registered or
+passed), and makes that wrapper agree with the env.
 """
 
 from __future__ import annotations
