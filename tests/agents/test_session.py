@@ -125,6 +125,10 @@ def run_to_switch(module, tmp_path, reset: str):
     return run, agent
 
 
+def steps_taken(optimizer: torch.optim.Optimizer) -> int:
+    return max((int(state["step"]) for state in optimizer.state.values()), default=0)
+
+
 def snapshot(agent):
     return {k: v.clone() for k, v in agent.actor.state_dict().items()} | {
         "c." + k: v.clone() for k, v in agent.critic.state_dict().items()
@@ -136,11 +140,11 @@ def test_reset_weights_on_switch_resets_networks_and_optimizers_only(algo, tmp_p
     module = ALGOS[algo]
     run, agent = run_to_switch(module, tmp_path, "weights")
     before, n_buffer = snapshot(agent), len(run.buffer)
-    assert agent.critic_opt.step_count > 0  # trained
+    assert steps_taken(agent.critic_opt) > 0  # trained
     assert run.check_curriculum(agent)
     after = snapshot(agent)
     assert all(not torch.equal(before[k], after[k]) for k in before if "weight" in k)
-    assert agent.critic_opt.step_count == agent.actor_opt.step_count == 0  # fresh optimizers
+    assert steps_taken(agent.critic_opt) == steps_taken(agent.actor_opt) == 0  # fresh optimizers
     for k, v in agent.critic_target.state_dict().items():
         assert torch.equal(v, agent.critic.state_dict()[k])
     if algo == "sac":
