@@ -117,13 +117,15 @@ def _grid(n: int, width: float = 4.2, height: float = 3.2, cols: int = 3) -> tup
 
 
 def scatter_figures(groups: list[Group], out_dir: Path) -> list[Path]:
-    """Fig. 1 a) per (algo, family): RC against the baseline, one point per task."""
+    """Fig. 1 a) per (algo, family) with 2+ tasks: RC against the baseline, a point per task."""
     sets: dict[tuple, list] = defaultdict(list)
     for c in comparisons(groups):
         if c.baseline is not None and c.rc is not None:
             sets[(c.algo, str(c.family))].append(c)
     paths = []
     for (algo, family), comps in sorted(sets.items()):
+        if len({c.task for c in comps}) < 2:
+            continue
         normalised = all(g.normalised() is not None for c in comps for g in (c.baseline, c.rc))
         w_cs = sorted({c.w_c for c in comps})
         fig, axes = _grid(len(w_cs), width=4.4, height=4.2)

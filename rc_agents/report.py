@@ -436,11 +436,11 @@ def dm_table(groups: list[Group], algo: str) -> str | None:
         header += [f"{base_name} w_c={w:g}", f"{rc_name} w_c={w:g}"]
         if w in paper_wcs:
             header += [f"paper {base_name} w_c={w:g}", f"paper {rc_name} w_c={w:g}"]
-    by_row: dict[str, dict[float, Comparison]] = defaultdict(dict)
+    by_row: dict[tuple[str, str], dict[float, Comparison]] = defaultdict(dict)
     for c in comps:
-        by_row[c.row][c.w_c] = c
+        by_row[(c.row, c.task)][c.w_c] = c
     rows = []
-    for row_name, per_wc in sorted(by_row.items()):
+    for (row_name, task), per_wc in sorted(by_row.items()):
         row = [row_name]
         for w in w_cs:
             c = per_wc.get(w)
@@ -449,7 +449,7 @@ def dm_table(groups: list[Group], algo: str) -> str | None:
             mb, mr = marks(b, r)
             row += [marked(cell(b, 0, n), mb), marked(cell(r, 0, n), mr)]
             if w in paper_wcs:
-                cells = paper.get(c.task if c else "", {}).get(w)
+                cells = paper.get(task, {}).get(w)
                 if cells is None:
                     row += [MISSING, MISSING]
                 else:

@@ -1,0 +1,423 @@
+"""The report on synthetic run directories whose numbers are known (no training)."""
+
+from __future__ import annotations
+
+import gzip
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+import tyro
+
+from rc_agents import figures, paper_results, report, scores
+from rc_agents.runlog import summarize
+
+DMC_SPEC = {
+    "terms": ["task", "action"],
+    "base": {"task": 1.0},
+    "constraint": {"action": 1.0},
+    "w_c": 1.0,
+    "report_w_c": 1.0,
+    "base_constraints": [],
+}
+ROBOT_SPEC = {
+    "terms": ["goal", "progress", "velocity", "action", "path"],
+    "base": {"goal": 1.0, "progress": 0.25},
+    "constraint": {"velocity": 1.0, "action": 1.0, "path": 1.0},
+    "w_c": 0.1,
+    "report_w_c": 0.1,
+    "base_constraints": [],
+}
+TEX = Path(__file__).resolve().parents[3] / "shared" / "paper" / "curriculum-rl-complex-rewards.tex"
+
+
+def write_run(
+    root: Path,
+    name: str,
+    *,
+    algo: str = "rc_td3",
+    env: str = "finger-spin",
+    family: str = "dmc",
+    w_c: float | None = 1.0,
+    seed: int = 1,
+    curriculum: str = "auto",
+    static_step: int | None = None,
+    reset: str = "none",
+    switched_at: int | None = None,
+    late: dict[str, float] | None = None,
+    early: dict[str, float] | None = None,
+    success: bool | None = None,
+    total: int = 200_000,
+    window: int = 50_000,
+    episode_steps: int = 10_000,
+    gz: bool = False,
+    **config: object,
+) -> Path:
+    """A finished run in the agents' format: episodes every ``episode_steps`` whose terms are
+    ``early`` until ``total - window`` and ``late`` after it; summary.json from runlog.summarize."""
+    spec = dict(DMC_SPEC if family == "dmc" else ROBOT_SPEC)
+    spec["w_c"] = spec["w_c"] if w_c is None else w_c
+    late = late or {"task": 500.0, "action": -100.0}
+    early = early or {k: 0.0 for k in late}
+    d = root / name
+    d.mkdir(parents=True)
+    cfg = {
+        "algo": algo, "env_id": f"rc_envs/{env}-v0", "w_c": w_c, "env_kwargs": {}, "seed": seed,
+        "total_timesteps": total, "steps_per_iter": 1000, "learning_starts": 10_000,
+        "buffer_size": 1_000_000, "batch_size": 128, "hidden": [256, 256],
+        "learning_rate": 3e-4, "tau": 0.005, "gamma": 0.999, "curriculum": curriculum,
+        "switch_threshold": -50.0, "switch_patience": 20, "switch_step": static_step,
+        "reset_on_switch": reset, "eval_every": 100, "eval_episodes": 5, "checkpoint_every": 50,
+        "summary_window": window, "run_name": name, "runs_dir": str(root), "resume": None,
+        "progress": False, "device": "cpu", "torch_threads": 1, "policy_noise": 0.2,
+        **config,
+        "reward_family": family, "reward_spec": spec, "obs_dim": 5, "action_dim": 2,
+    }  # fmt: skip
+    weights = {
+        k: spec["base"].get(k, 0.0) + spec["w_c"] * spec["constraint"].get(k, 0.0) for k in late
+    }
+    report_w = {
+        k: spec["base"].get(k, 0.0) + spec["report_w_c"] * spec["constraint"].get(k, 0.0)
+        for k in late
+    }
+    lines = []
+    for i, step in enumerate(range(episode_steps, total + 1, episode_steps)):
+        terms = late if step > total - window else early
+        phase = int(switched_at is not None and step >= switched_at)
+        record = {
+            "kind": "episode", "step": step, "length": episode_steps,
+            "return": sum(weights[k] * v for k, v in terms.items()),
+            "return_report": sum(report_w[k] * v for k, v in terms.items()),
+            "return_base": sum(spec["base"].get(k, 0.0) * v for k, v in terms.items()),
+            **{f"term/{k}": v for k, v in terms.items()}, "episode": i, "phase": phase,
+        }  # fmt: skip
+        if success is not None:
+            record["outcome"] = "goal" if success else "timeout"
+            record["is_success"] = success
+        lines.append(record)
+        lines.append({"kind": "iteration", "step": step, "phase": phase, "fit_loss": -1.0})
+        if step == switched_at:
+            lines.append({"kind": "switch", "step": step, "phase": 1, "reset_on_switch": reset})
+    (d / "config.json").write_text(json.dumps(cfg, indent=2))
+    (d / "metrics.jsonl").write_text("".join(json.dumps(r) + "\n" for r in lines))
+    summarize(d, total, window, {"algo": algo, "env_id": cfg["env_id"], "seed": seed,
+              "curriculum": curriculum, "switch_step": switched_at, "episodes": len(lines) // 2,
+              "wall_seconds": 1.0})  # fmt: skip
+    if gz:
+        with gzip.open(d / "metrics.jsonl.gz", "wt") as f:
+            f.write((d / "metrics.jsonl").read_text())
+        (d / "metrics.jsonl").unlink()
+    return d
+
+
+def dmc_pair(root: Path, env: str, w_c: float, base: list[float], rc: list[float], **kw) -> None:
+    """Baseline and RC runs of one task and w_c with the given late report returns per seed."""
+    for curriculum, values in (("off", base), ("auto", rc)):
+        for seed, value in enumerate(values, 1):
+            write_run(
+                root, f"{curriculum}_{env}_{w_c}_{seed}", env=env, w_c=w_c, seed=seed,
+                curriculum=curriculum, late={"task": value, "action": 0.0},
+                switched_at=40_000 if curriculum == "auto" else None, **kw,
+            )  # fmt: skip
+
+
+def row_of(table: str, start: str) -> list[str]:
+    line = next(line for line in table.splitlines() if line.startswith(f"| {start} |"))
+    return [c.strip() for c in line.strip("|").split(" | ")]
+
+
+def test_grouping_keeps_static_switch_steps_budgets_and_env_kwargs_apart(tmp_path):
+    for seed in (1, 2):
+        for step in (25_000, 66_666, 100_000):  # T/8, T/3, T/2 of 200k
+            write_run(tmp_path, f"static{step}_{seed}", seed=seed, curriculum="static",
+                      static_step=step, switched_at=step)  # fmt: skip
+        write_run(tmp_path, f"auto_{seed}", seed=seed, switched_at=30_000, torch_threads=seed)
+        write_run(tmp_path, f"off_{seed}", seed=seed, curriculum="off", device=f"d{seed}")
+        write_run(tmp_path, f"short_{seed}", seed=seed, curriculum="off", total=100_000)
+        write_run(tmp_path, f"gpv_{seed}", seed=seed, env_kwargs={"base_terms": "gpv"})
+        write_run(tmp_path, f"new_{seed}", seed=seed, future_flag="x", curriculum="off")
+    groups = report.group_runs(report.load_runs(tmp_path))
+    assert len(groups) == 8 and all(len(g.runs) == 2 for g in groups)
+    labels = report.partitions(groups)[("rc_td3", "dmc")]
+    names = sorted((labels.variant(g), labels.context(g)) for g in groups)
+    assert names == [
+        ("RC-TD3", "env_kwargs.base_terms=gpv, future_flag=–, total_timesteps=200000"),
+        ("RC-TD3", "env_kwargs.base_terms=–, future_flag=–, total_timesteps=200000"),
+        ("RC-TD3 static T/2", "env_kwargs.base_terms=–, future_flag=–, total_timesteps=200000"),
+        ("RC-TD3 static T/3", "env_kwargs.base_terms=–, future_flag=–, total_timesteps=200000"),
+        ("RC-TD3 static T/8", "env_kwargs.base_terms=–, future_flag=–, total_timesteps=200000"),
+        ("TD3", "env_kwargs.base_terms=–, future_flag=x, total_timesteps=200000"),
+        ("TD3", "env_kwargs.base_terms=–, future_flag=–, total_timesteps=100000"),
+        ("TD3", "env_kwargs.base_terms=–, future_flag=–, total_timesteps=200000"),
+    ]
+    table = report.all_configs_table(groups)
+    assert table.count("RC-TD3 static") == 3
+
+
+def test_grouping_ignores_per_run_flags_and_pairs_baselines_with_rc(tmp_path):
+    write_run(tmp_path, "a", seed=1, torch_threads=2, eval_every=5, run_name="x")
+    write_run(tmp_path, "b", seed=2, device="cuda", checkpoint_every=0, progress=True)
+    write_run(tmp_path, "c", seed=1, curriculum="off", switch_threshold=None, switch_patience=3)
+    write_run(tmp_path, "d", seed=1, w_c=None)  # null w_c: the spec's (1.0)
+    groups = report.group_runs(report.load_runs(tmp_path))
+    assert sorted(len(g.runs) for g in groups) == [1, 3]
+    (comp,) = report.comparisons(groups)
+    assert comp.row == "finger-spin" and comp.w_c == 1.0
+    assert comp.baseline is not None and comp.rc is not None and len(comp.rc.runs) == 3
+
+
+def test_dm_table_values_marks_and_paper_columns(tmp_path):
+    dmc_pair(tmp_path, "finger-spin", 1.0, base=[-80, -82, -78, -80], rc=[560, 570, 550, 560])
+    dmc_pair(tmp_path, "walker-walk", 1.0, base=[400, 500, 300, 400], rc=[450, 350, 550, 450])
+    dmc_pair(tmp_path, "walker-walk", 0.5, base=[100, 100, 100], rc=[50, 50, 50, 50])
+    table = report.dm_table(report.group_runs(report.load_runs(tmp_path)), "rc_td3")
+    assert report.dm_table([], "rc_sac") is None
+    header = row_of(table, "task")
+    assert header == [
+        "task", "TD3 w_c=0.5", "RC-TD3 w_c=0.5", "paper TD3 w_c=0.5", "paper RC-TD3 w_c=0.5",
+        "TD3 w_c=1", "RC-TD3 w_c=1", "paper TD3 w_c=1", "paper RC-TD3 w_c=1",
+    ]  # fmt: skip
+    spin = row_of(table, "finger-spin")
+    assert spin[1:5] == ["–", "–", "-80 ± 1", "**501 ± 75**"]
+    assert spin[5:] == ["-80 ± 2", "**560 ± 8**", "-80 ± 1", "**561 ± 74**"]
+    walk = row_of(table, "walker-walk")
+    # 0.5: the baseline is higher (std 0 on both sides: bands do not overlap) with 3 seeds
+    assert walk[1:3] == ["**100 ± 0 (n=3)**", "50 ± 0"]
+    assert walk[3:5] == ["462 ± 321", "<u>538 ± 123</u>"]
+    assert walk[5:7] == ["400 ± 82", "<u>450 ± 82</u>"]
+    assert "4 per cell" in table and "last 50k steps" in table
+
+
+def test_marks_follow_the_paper_rule():
+    s = report.Stat
+    assert report.marks(s(10, 1, 4), s(20, 1, 4)) == ("", "b")
+    assert report.marks(s(10, 6, 4), s(20, 5, 4)) == ("", "u")
+    assert report.marks(s(20, 1, 1), s(10, 1, 4)) == ("u", "")  # one seed: never bold
+    assert report.marks(s(5, 1, 4), s(5, 2, 4)) == ("", "")
+    assert report.marks(None, s(5, 2, 4)) == ("", "")
+    assert report.num(-0.4) == "0" and report.num(-1.25, 1) == "-1.2"
+
+
+def test_window_table_uses_summary_and_curves_use_metrics(tmp_path):
+    # early episodes (before T - 50k) return 0, late ones 300: the window decides the value
+    d = write_run(tmp_path, "r", late={"task": 400.0, "action": -100.0}, gz=True)
+    run = report.load_runs(tmp_path)[0]
+    assert run.summary["return_report_last"] == 300.0 and run.summary["episodes_in_window"] == 5
+    assert not (d / "metrics.jsonl").exists() and len(run.metrics("episode")) == 20
+    c = figures.curve(report.group_runs([run])[0])
+    assert c is not None and c.median[-1] == pytest.approx(300.0)
+    assert c.median[0] == 0.0 and c.steps[-1] == 200_000
+    steps = np.array([10.0, 20.0, 30.0, 40.0])
+    values = np.array([1.0, 2.0, 3.0, 4.0])
+    got = figures.running_mean(steps, values, np.array([5.0, 20.0, 40.0, 100.0]), window=25)
+    np.testing.assert_allclose(got, [np.nan, 1.5, 3.0, np.nan])
+
+
+def test_curve_median_and_interquartile_band_over_seeds(tmp_path):
+    for seed, value in enumerate([100.0, 200.0, 300.0, 400.0], 1):
+        write_run(tmp_path, f"s{seed}", seed=seed, late={"task": value, "action": 0.0},
+                  switched_at=10_000 * seed)  # fmt: skip
+    c = figures.curve(report.group_runs(report.load_runs(tmp_path))[0])
+    assert c is not None
+    assert (c.median[-1], c.q25[-1], c.q75[-1]) == (250.0, 175.0, 325.0)
+    assert c.switches == (10_000, 20_000, 30_000, 40_000)
+
+
+def test_switch_table_marks_seeds_that_switched(tmp_path):
+    cases = {"finger-spin": [100_000, 120_000, 140_000, 160_000],
+             "walker-run": [300_000, 200_000, None, 250_000],
+             "walker-stand": [None, 122_000, None, 122_000],
+             "fish-swim": [10_000, None, None],
+             "cheetah-run": [None, None, None, None]}  # fmt: skip
+    for env, steps in cases.items():
+        for seed, step in enumerate(steps, 1):
+            write_run(tmp_path, f"{env}{seed}", env=env, seed=seed, switched_at=step)
+    table = report.switch_table(report.group_runs(report.load_runs(tmp_path)))
+    assert row_of(table, "task") == ["task", "w_c=1", "paper w_c=1"]
+    assert row_of(table, "finger-spin")[1:] == ["130 ± 26", "303 ± 95"]
+    assert row_of(table, "walker-run")[1:] == ["250 ± 50 *", "290 ± 48"]
+    assert row_of(table, "walker-stand")[1:] == ["122 ± 0 †", "122 ± 11"]
+    assert row_of(table, "fish-swim")[1:] == ["10 (1/3)", "265 ± 75 *"]
+    assert row_of(table, "cheetah-run")[1:] == ["never (0/4)", "293 ± 33 *"]
+    assert report.switch_mark(2, 4) == " †" and report.switch_mark(4, 4) == ""
+
+
+def test_normalisation_bounds_from_the_spec():
+    assert scores.return_bounds(DMC_SPEC, "dmc") == (-1000.0, 1000.0)
+    assert scores.normalise(0.0, (-1000.0, 1000.0)) == 0.5
+    assert scores.return_bounds(ROBOT_SPEC, "robot") == pytest.approx((-165.0, 265.0))
+    assert scores.return_bounds(ROBOT_SPEC, "robot", 100) == pytest.approx((-55.0, 155.0))
+    # the report weight, not the training weight, sets the bounds
+    assert scores.return_bounds({**DMC_SPEC, "w_c": 0.0}, "dmc") == (-1000.0, 1000.0)
+    assert scores.return_bounds({**DMC_SPEC, "report_w_c": 0.5}, "dmc") == (-500.0, 1000.0)
+    assert scores.return_bounds(DMC_SPEC, None) is None
+    assert scores.return_bounds({**DMC_SPEC, "terms": ["task", "new"]}, "dmc") is None
+
+
+def test_normalisation_ranges_follow_the_envs():
+    from rc_envs.robot import env as robot_env
+    from rc_envs.robot import rewards
+
+    spec = rewards.spec()
+    assert set(scores.TERM_RANGES["robot"]) == set(spec.terms)
+    assert scores.TERM_RANGES["robot"]["goal"].high == rewards.GOAL_REWARD
+    assert scores.EPISODE_STEPS["robot"] == robot_env.MAX_EPISODE_STEPS
+    assert rewards.spec(0.5).report_w_c == ROBOT_SPEC["report_w_c"]
+
+
+def test_robot_table_derives_r_b_and_r_c_from_the_terms(tmp_path):
+    late = {"goal": 50.0, "progress": 40.0, "velocity": 100.0, "action": -20.0, "path": 10.0}
+    for seed in (1, 2):
+        write_run(tmp_path, f"rc{seed}", env="MobileRobot", family="robot", w_c=0.5, seed=seed,
+                  late=late, success=seed == 1, switched_at=150_000, total=300_000)  # fmt: skip
+        write_run(tmp_path, f"off{seed}", env="MobileRobot", family="robot", w_c=0.5, seed=seed,
+                  late=late, success=False, curriculum="off", total=300_000)  # fmt: skip
+    table = report.robot_table(report.group_runs(report.load_runs(tmp_path)))
+    # report return = 50 + 0.25 * 40 + 0.1 * (100 - 20 + 10) = 69; r_b = 60; r_c = 90
+    rc = row_of(table, "RC-TD3")
+    assert rc[2:9] == ["0.5", "2", "69.0 ± 0.0", "60.0 ± 0.0", "90.0 ± 0.0", "0.500 ± 0.707",
+                       f"{(69 + 165) / 430:.3f} ± 0.000"]  # fmt: skip
+    assert rc[9] == "150 ± 0"
+    assert row_of(table, "TD3")[7] == "0.000 ± 0.000"
+    assert "| RC-TD3 | 150 ± 0 | 170 ± 44 |" in table  # pooled over w_c, beside the paper's
+
+
+def test_main_writes_tables_figures_and_report(tmp_path, capsys):
+    runs = tmp_path / "runs"
+    dmc_pair(runs, "finger-spin", 1.0, base=[-80, -70], rc=[500, 520], total=100_000)
+    dmc_pair(runs, "walker-run", 1.0, base=[-60, -50], rc=[200, 150], total=100_000)
+    for curriculum in ("auto", "off"):
+        write_run(runs, f"robot_{curriculum}", env="MobileRobot", family="robot", w_c=0.2,
+                  curriculum=curriculum, success=True, total=60_000,
+                  late={"goal": 100.0, "progress": 50.0, "velocity": 1.0, "action": 1.0,
+                        "path": 1.0})  # fmt: skip
+    out = tmp_path / "out"
+    written = report.main(tyro.cli(report.ReportArgs, args=[str(runs), "--out", str(out)]))
+    stdout = capsys.readouterr().out
+    assert "10 runs in 6 configurations" in stdout
+    assert {"td3_dm", "switch_steps", "robot", "all_configs"} <= set(written)
+    for name, text in written.items():
+        assert (out / "tables" / f"{name}.md").read_text() == f"# {report.TITLES[name]}\n\n{text}"
+    pngs = sorted(p.name for p in (out / "figures").glob("*.png"))
+    assert pngs == [
+        "curves_rc_td3_MobileRobot.png", "curves_rc_td3_finger-spin.png",
+        "curves_rc_td3_walker-run.png", "robot.png", "scatter_rc_td3_dmc.png",
+    ]  # fmt: skip
+    for png in pngs:
+        data = (out / "figures" / png).read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000
+    doc = (out / "report.md").read_text()
+    assert "](figures/scatter_rc_td3_dmc.png)" in doc and written["td3_dm"] in doc
+    # the flag spelling and no figures
+    report.main(tyro.cli(report.ReportArgs, args=["--runs-dir", str(runs), "--out",
+                                                 str(tmp_path / "o2"), "--no-figures"]))  # fmt: skip
+    assert not (tmp_path / "o2" / "figures").exists()
+
+
+def test_tables_are_reproducible_byte_for_byte(tmp_path):
+    runs = tmp_path / "runs"
+    dmc_pair(runs, "finger-spin", 0.5, base=[-80, -70], rc=[500, 520], total=60_000)
+    dmc_pair(runs, "cartpole-swingup", 0.5, base=[60, 70], rc=[50, 52], total=60_000)
+    outputs = []
+    for name in ("a", "b"):
+        report.main(report.ReportArgs(runs=str(runs), out=str(tmp_path / name), figures=False,
+                                      bootstrap_reps=50))  # fmt: skip
+        outputs.append({p.name: p.read_bytes() for p in (tmp_path / name).rglob("*.md")})
+    assert outputs[0] == outputs[1] and len(outputs[0]) >= 4
+
+
+def test_aggregate_iqm_and_probability_of_improvement(tmp_path):
+    pytest.importorskip("rliable")
+    from rliable import metrics
+
+    rng = np.random.default_rng(0)
+    base, rc = rng.uniform(0.2, 0.4, (4, 6)), rng.uniform(0.5, 0.7, (4, 6))
+    agg = scores.aggregate(base, rc, reps=200, seed=3)
+    assert agg.improvement[0] > 0.9 and agg.improvement[1] > 0.9
+    assert agg.iqm_baseline[1] <= agg.iqm_baseline[0] <= agg.iqm_baseline[2] < agg.iqm_rc[1]
+    assert agg == scores.aggregate(base, rc, reps=200, seed=3)
+    ties = rng.integers(0, 3, (4, 6)).astype(float), rng.integers(0, 3, (3, 6)).astype(float)
+    assert scores.probability_of_improvement(*ties) == pytest.approx(
+        metrics.probability_of_improvement(*ties)
+    )
+    runs = tmp_path / "runs"
+    for i, env in enumerate(["finger-spin", "walker-run", "cheetah-run"]):
+        dmc_pair(runs, env, 1.0, base=[-100 + i, -90, -95], rc=[400, 410 + i, 420], total=60_000)
+    table = report.aggregate_table(report.group_runs(report.load_runs(runs)), reps=100, seed=0)
+    row = row_of(table, "dmc")
+    assert row[1:6] == ["RC-TD3 vs TD3", "–", "1", "3", "3 / 3"]
+    assert row[8] == "1.000 [1.000, 1.000]"
+    iqm_rc = float(row[7].split()[0])
+    assert iqm_rc == pytest.approx((410 + 1000) / 2000, abs=0.01)
+
+
+def test_report_without_runs_fails_clearly(tmp_path):
+    (tmp_path / "unfinished").mkdir()
+    (tmp_path / "unfinished" / "config.json").write_text("{}")
+    with pytest.raises(SystemExit, match="no finished runs"):
+        report.main(report.ReportArgs(runs=str(tmp_path), out=str(tmp_path / "out")))
+
+
+# ----------------------------------------------------------------------------- the paper's data
+
+CELL = re.compile(r"^(?:\\(underline|textbf)\{)?(-?\d+) ± (\d+)\}?\s*([*†])?$")
+
+
+def latex_rows(tex: str, label: str) -> list[tuple[str, list[tuple[int, int, str, str]]]]:
+    """(task, [(mean, std, mark, switch mark)]) of the body of the table labelled ``label``."""
+    end = tex.index(f"\\label{{{label}}}")
+    start = tex.rindex("\\begin{tabular}", 0, end)
+    body = tex[start : tex.index("\\end{tabular}", start)]
+    body = body.split("\\midrule")[1].split("\\bottomrule")[0]
+    rows = []
+    for line in (r.strip() for r in body.split("\\\\")):
+        if line:
+            task, *cells = (c.strip() for c in line.split("&"))
+            parsed = [CELL.match(c) for c in cells]
+            assert all(parsed), cells
+            rows.append(
+                (
+                    task.replace("\\_", "_"),
+                    [(int(m[2]), int(m[3]), m[1] or "", m[4] or "") for m in parsed],
+                )
+            )
+    return rows
+
+
+@pytest.fixture(scope="module")
+def tex() -> str:
+    if not TEX.exists():
+        pytest.skip(f"the paper's LaTeX source is not at {TEX} (the shared folder beside the repo)")
+    return TEX.read_text(encoding="utf-8")
+
+
+@pytest.mark.parametrize(
+    ("label", "algo", "w_cs"),
+    [("tab:td3_dm", "rc_td3", (0.0, 0.5, 1.0)), ("tab:sac_dm", "rc_sac", (0.5, 1.0))],
+)
+def test_paper_returns_match_the_latex(tex, label, algo, w_cs):
+    rows = latex_rows(tex, label)
+    assert len(rows) == 15 and set(paper_results.DM_RETURNS[algo]) == {t for t, _ in rows}
+    for task, cells in rows:
+        data = paper_results.DM_RETURNS[algo][task]
+        assert sorted(data) == list(w_cs)
+        for i, w in enumerate(w_cs):
+            base, rc = cells[2 * i], cells[2 * i + 1]
+            assert data[w] == ((base[0], base[1]), (rc[0], rc[1])), (task, w)
+            # the marking rule reproduces the paper's marks, except on its one rounded tie
+            if base[0] != rc[0]:
+                got = report.marks(*(report.Stat(m, s, 4) for m, s, _, _ in (base, rc)))
+                latex = tuple({"underline": "u", "textbf": "b"}.get(c[2], "") for c in (base, rc))
+                assert got == latex, (task, w)
+
+
+def test_paper_switch_steps_match_the_latex(tex):
+    rows = latex_rows(tex, "tab:autoswitch")
+    data = paper_results.SWITCH_STEPS_K["rc_td3"]
+    assert len(rows) == 15 and set(data) == {t for t, _ in rows}
+    seeds = {"": 4, "*": 3, "†": 2}
+    for task, cells in rows:
+        for w, (mean, std, _, mark) in zip((0.0, 0.5, 1.0), cells, strict=True):
+            assert data[task][w] == (mean, std, seeds[mark]), (task, w)
