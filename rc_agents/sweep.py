@@ -2,7 +2,7 @@
 
     python -m rc_agents.sweep --algos rc_td3 --envs rc_envs/finger-spin-v0 rc_envs/walker-run-v0 \
         --w-c 0.5 1.0 --seeds 1 2 3 4 --curricula auto off --dry-run
-    python -m rc_agents.sweep ... --jobs 2 --extra --checkpoint-every 10   # flags for every run
+    python -m rc_agents.sweep ... --jobs 2 --extra="--checkpoint-every 10"   # flags for every run
     python -m rc_agents.sweep --envs rc_envs/MobileRobot-v0 --env-kwargs base_terms=gp,gpv,gpa
 
 Each point gets the deterministic name
@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import itertools
 import os
+import shlex
 import subprocess
 import sys
 from concurrent.futures import ThreadPoolExecutor
@@ -58,8 +59,8 @@ class SweepArgs:
     """parent directory of the run directories."""
     jobs: int | None = None
     """grid points run at a time (default: CPU cores // torch threads of one run)."""
-    extra: list[str] = field(default_factory=list)
-    """further flags passed unchanged to every run (e.g. --extra --torch-threads 2)."""
+    extra: str = ""
+    """further flags for every run, as one shell-quoted string (e.g. --extra="--torch-threads 2")."""
     dry_run: bool = False
     """print the commands instead of running them."""
 
@@ -159,7 +160,7 @@ def command(point: Point, args: SweepArgs) -> tuple[str, list[str]]:
         argv += ["--switch-step", str(point.switch_step)]
     if point.env_kwargs:
         argv += ["--env-kwargs", *(f"{k}={v}" for k, v in point.env_kwargs)]
-    return name, argv + list(args.extra)
+    return name, argv + shlex.split(args.extra)
 
 
 def commands(args: SweepArgs) -> list[tuple[str, list[str]]]:
@@ -167,9 +168,9 @@ def commands(args: SweepArgs) -> list[tuple[str, list[str]]]:
     return [command(p, args) for p in points(args)]
 
 
-def default_jobs(extra: list[str]) -> int:
+def default_jobs(extra: str) -> int:
     """CPU cores divided by the torch threads one run uses (``--torch-threads`` in ``extra``)."""
-    threads = 1
+    threads, extra = 1, shlex.split(extra)
     if "--torch-threads" in extra:
         threads = int(extra[extra.index("--torch-threads") + 1]) or (os.cpu_count() or 1)
     return max(1, (os.cpu_count() or 1) // threads)

@@ -11,7 +11,7 @@ def test_sweep_grid_names_and_flags(capsys, tmp_path):
     args = sweep.SweepArgs(
         algos=["rc_td3", "rc_sac"], envs=["rc_envs/finger-spin-v0"], w_c=[0.5, 1.0], seeds=[1, 2],
         curricula=["auto", "static", "off"], resets=["none", "weights"], total_timesteps=24_000,
-        runs_dir=str(tmp_path), extra=["--torch-threads", "2"], dry_run=True,
+        runs_dir=str(tmp_path), extra="--torch-threads 2", dry_run=True,
     )  # fmt: skip
     cmds = sweep.commands(args)
     # per algo, w_c, seed: auto x 2 resets + static x 3 steps x 2 resets + off x 1 = 9
