@@ -187,12 +187,13 @@ def curve_figures(groups: list[Group], out_dir: Path) -> list[Path]:
                     c, color = curves[id(g)], f"C{i % 10}"
                     assert c is not None
                     label = f"{labels.variant(g)} ({len(g.runs)})"
-                    ax.plot(c.steps, c.median, color=color, lw=1.3, label=label)
-                    ax.fill_between(c.steps, c.q25, c.q75, color=color, alpha=0.2, lw=0)
+                    k = c.steps / 1000
+                    ax.plot(k, c.median, color=color, lw=1.3, label=label)
+                    ax.fill_between(k, c.q25, c.q75, color=color, alpha=0.2, lw=0)
                     for s in c.switches:
-                        ax.axvline(s, color=color, ls="--", lw=0.8, alpha=0.7)
+                        ax.axvline(s / 1000, color=color, ls="--", lw=0.8, alpha=0.7)
                 ax.set_title(f"w_c = {w:g}", fontsize=10)
-                ax.set_xlabel("env steps", fontsize=8)
+                ax.set_xlabel("env steps [k]", fontsize=8)
                 ax.set_ylabel("return at report w_c, running mean", fontsize=8)
                 ax.legend(fontsize=6, title=CURVE_LEGEND, title_fontsize=6)
                 ax.grid(alpha=0.3)
@@ -235,7 +236,7 @@ def robot_figures(groups: list[Group], out_dir: Path) -> list[Path]:
         ax.set_xlabel("training w_c", fontsize=8)
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=7)
-    fig.suptitle("Mobile robot: last-window means at report w_c = 0.1, mean ± std over seeds")
+    fig.suptitle("Mobile robot: last-window means, mean ± std over seeds")
     return [_save(fig, out_dir / "robot.png")]
 
 

@@ -416,6 +416,10 @@ def _common_n(groups: Iterable[Group | None]) -> int | None:
     return max(set(counts), key=lambda c: (counts.count(c), c)) if counts else None
 
 
+def _report_w_c(groups: Iterable[Group]) -> str:
+    return " / ".join(sorted({_show(g.spec.get("report_w_c", MISSING)) for g in groups}))
+
+
 def _window(groups: Iterable[Group]) -> str:
     windows = sorted({int(g.settings.get("summary_window", 50_000)) for g in groups})
     return " / ".join(f"{w / 1000:g}k" for w in windows)
@@ -459,7 +463,8 @@ def dm_table(groups: list[Group], algo: str) -> str | None:
         rows.append(row)
     all_groups = [g for c in comps for g in (c.baseline, c.rc) if g is not None]
     return (
-        f"Episode return at the report weight w_c = 1 by training w_c: mean ± std over seeds "
+        f"Episode return at the report weight w_c = {_report_w_c(all_groups)} by training w_c: "
+        f"mean ± std over seeds "
         f"({n} per cell unless marked n=) of each run's mean over the episodes that ended in its "
         f"last {_window(all_groups)} steps. <u>Underlined</u>: the higher mean; **bold**: the "
         f"±std bands do not overlap (the paper's marks, applied to its values too). Paper: "
@@ -585,10 +590,11 @@ ROBOT_METRICS: tuple[tuple[str, str | Callable[[Run], float | None], int], ...] 
 
 def robot_table(groups: list[Group]) -> str | None:
     """The mobile robot per algo, variant and w_c (the paper's robot figure as numbers)."""
-    rows, pooled = [], []
+    rows, pooled, robot = [], [], []
     for (algo, family), labels in partitions(groups).items():
         if family != "robot":
             continue
+        robot += labels.groups
         for g in sorted(
             labels.groups,
             key=lambda g: (labels.context(g), variant_order(g), labels.variant(g), g.w_c),
@@ -616,9 +622,10 @@ def robot_table(groups: list[Group]) -> str | None:
     header = ["variant", "settings", "w_c", "seeds"] + [name for name, _, _ in ROBOT_METRICS]
     header += ["normalised", "switch step [k]"]
     text = (
-        "Mean ± std over seeds of the last-window means; returns at the "
-        "report weight w_c = 0.1, r_b = the base group (goal + 0.25 progress), r_c = velocity + "
-        "action + path (before w_c).\n\n" + _table(header, rows)
+        f"Mean ± std over seeds of each run's means over its last {_window(robot)} steps: the "
+        f"return at the report weight w_c = {_report_w_c(robot)}, r_b = the base group alone "
+        "(goal + 0.25 progress), r_c = the constraint terms (velocity + action + path, before "
+        "w_c), the success rate.\n\n" + _table(header, rows)
     )
     if pooled:
         text += "\nAuto switch step over all w_c [k steps]:\n\n"

@@ -5,6 +5,7 @@ from __future__ import annotations
 import gzip
 import json
 import re
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -351,6 +352,16 @@ def test_aggregate_iqm_and_probability_of_improvement(tmp_path):
     assert row[8] == "1.000 [1.000, 1.000]"
     iqm_rc = float(row[7].split()[0])
     assert iqm_rc == pytest.approx((410 + 1000) / 2000, abs=0.01)
+
+
+def test_report_works_without_rliable(tmp_path, monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, "rliable", None)  # import rliable now raises ImportError
+    dmc_pair(tmp_path / "runs", "finger-spin", 1.0, base=[-80, -70], rc=[500, 520], total=60_000)
+    written = report.main(
+        report.ReportArgs(runs=str(tmp_path / "runs"), out=str(tmp_path / "out"), figures=False)
+    )
+    assert "aggregate" not in written and "td3_dm" in written
+    assert "aggregate skipped: rliable is not installed" in capsys.readouterr().out
 
 
 def test_report_without_runs_fails_clearly(tmp_path):
