@@ -1,0 +1,91 @@
+"""PushT speed (make bench): env steps/s and reset time on one core.
+
+- steps: 300 steps per round of ``rc_envs/PushT-v0`` through ``gym.make``'s wrappers with
+  uniform random actions; each round starts from a fresh seed (reset in the untimed setup);
+- contact: 300 steps per round replaying the actions the scripted pusher chose from the same seed
+  (recorded untimed), the contact-heavy case: it pushes the block most of the time and goes on
+  pushing after a success;
+- reset: one ``reset`` with a new seed per round (a fresh pymunk space).
+
+``test_pusht_speed_targets`` (last) checks the target on the fastest rounds of both step
+benchmarks: >= 3,000 env steps/s on one core.
+"""
+
+import itertools
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import rc_envs  # noqa: F401  (registers rc_envs/ IDs)
+from rc_envs.pusht.controller import ScriptedPusher
+
+pytestmark = pytest.mark.benchmark
+
+ID = "rc_envs/PushT-v0"
+STEPS = 300
+best: dict[str, float] = {}
+
+
+def test_pusht_steps(benchmark):
+    env = gym.make(ID)
+    rng = np.random.default_rng(0)
+    actions = list(rng.uniform(-1.0, 1.0, (STEPS, 2)).astype(np.float32))
+    seeds = itertools.count()
+
+    def setup():
+        env.reset(seed=next(seeds))
+        return (), {}
+
+    def run():
+        for a in actions:
+            env.step(a)  # stepping on after an episode end costs the same; no reset is timed
+
+    benchmark.pedantic(run, setup=setup, rounds=30, iterations=1, warmup_rounds=2)
+    best["steps/s"] = STEPS / benchmark.stats.stats.min
+    benchmark.extra_info["steps_per_s_best"] = best["steps/s"]
+    benchmark.extra_info["steps_per_s_mean"] = STEPS / benchmark.stats.stats.mean
+
+
+def test_pusht_contact_steps(benchmark):
+    env = gym.make(ID)
+    policy = ScriptedPusher()
+    episodes = []
+    for seed in range(10):  # record the scripted pusher's actions (untimed)
+        obs, _ = env.reset(seed=seed)
+        policy.reset()
+        actions = []
+        for _ in range(STEPS):
+            actions.append(policy(obs))
+            obs, *_ = env.step(actions[-1])
+        episodes.append((seed, actions))
+    rounds = itertools.cycle(episodes)
+    state = {}
+
+    def setup():
+        seed, state["actions"] = next(rounds)
+        env.reset(seed=seed)
+        return (), {}
+
+    def run():
+        for a in state["actions"]:  # replays the recorded episode bit for bit
+            env.step(a)
+
+    benchmark.pedantic(run, setup=setup, rounds=30, iterations=1, warmup_rounds=2)
+    best["contact steps/s"] = STEPS / benchmark.stats.stats.min
+    benchmark.extra_info["steps_per_s_best"] = best["contact steps/s"]
+    benchmark.extra_info["steps_per_s_mean"] = STEPS / benchmark.stats.stats.mean
+
+
+def test_pusht_reset(benchmark):
+    env = gym.make(ID)
+    seeds = itertools.count()
+    env.reset(seed=next(seeds))
+    benchmark.pedantic(lambda: env.reset(seed=next(seeds)), rounds=200, iterations=1)
+    benchmark.extra_info["reset_ms_mean"] = 1e3 * benchmark.stats.stats.mean
+
+
+def test_pusht_speed_targets():
+    if len(best) < 2:
+        pytest.skip("run with the step benchmarks (make bench)")
+    assert min(best.values()) >= 3000, best
