@@ -79,16 +79,15 @@ class Run:
     ``w_c`` resolved, dict values flattened to ``key.sub``."""
     spec: dict[str, Any]
     summary: dict[str, Any]
-    config: dict[str, Any]
 
     def metrics(self, kind: str) -> list[dict[str, Any]]:
         """The ``metrics.jsonl`` (or ``.jsonl.gz``) records of one kind; [] if absent."""
-        needle = f'"kind": "{kind}"'
         for name, opener in (("metrics.jsonl", open), ("metrics.jsonl.gz", gzip.open)):
             path = self.path / name
             if path.exists():
                 with opener(path, "rt", encoding="utf-8") as f:
-                    return [json.loads(line) for line in f if needle in line]
+                    records = (json.loads(line) for line in f if kind in line)  # skip parsing most
+                    return [r for r in records if r.get("kind") == kind]
         return []
 
 
@@ -120,7 +119,6 @@ def load_run(path: Path) -> Run:
         settings=_flatten(settings),
         spec=spec,
         summary=summary,
-        config=config,
     )
 
 
