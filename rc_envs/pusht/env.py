@@ -89,10 +89,12 @@ class PushTEnv(gym.Env):
     ## Episode End
     - Termination: coverage > ``success_coverage`` (``info["outcome"] == "goal"``,
       ``info["is_success"] = True``).
-    - Truncation: after ``time_limit`` = 300 steps (30 s), outcome ``"timeout"``. The env enforces
-      the limit itself, so the last step reports the outcome; the ID is also registered with
-      ``max_episode_steps=300``, a TimeLimit that coincides. To change the limit pass both,
-      ``gym.make(ID, time_limit=N, max_episode_steps=N)``. Otherwise ``info["outcome"]`` is None.
+    - Truncation: after ``time_limit`` = 300 steps (30 s; PushT's evaluation horizon), outcome
+      ``"timeout"``. The env enforces the limit itself, so the last step reports the outcome, and
+      ``time_limit`` is the one place to change it: ``gym.make(ID, time_limit=N)`` adds a
+      ``TimeLimit`` of ``N`` that coincides (``env.spec.max_episode_steps == N``). A
+      ``max_episode_steps`` other than ``time_limit`` raises ``ValueError``.
+      Otherwise ``info["outcome"]`` is ``None``.
 
     Control step dt = 0.1 s = 10 pymunk steps of 0.01 s. Each reset builds a fresh pymunk space, so
     the same seed and actions reproduce observations and rewards bit for bit.
@@ -110,7 +112,7 @@ class PushTEnv(gym.Env):
     - v0: initial version.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 10, "reward_family": "pusht"}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
 
     def __init__(
         self,

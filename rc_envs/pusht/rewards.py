@@ -26,6 +26,7 @@ def spec(w_c: float = 1.0) -> RewardSpec:
         constraint={"action": 1.0, "smoothness": 1.0},
         w_c=w_c,
         report_w_c=REPORT_W_C,
+        family="pusht",
     )
 
 

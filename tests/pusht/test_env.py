@@ -44,11 +44,11 @@ def test_stable_baselines3_accepts_it():
 def test_contract_shapes_metadata_and_spec():
     env = gym.make(ID, w_c=0.5)
     u = env.unwrapped
-    assert u.metadata["reward_family"] == "pusht"
     assert u.metadata["render_modes"] == ["rgb_array"] and u.metadata["render_fps"] == 10
     assert isinstance(u.reward_spec, RewardSpec)
     assert u.reward_spec.terms == TERMS
     assert u.reward_spec.w_c == 0.5 and u.reward_spec.report_w_c == 1.0
+    assert u.reward_spec.family == "pusht"
     assert env.spec.max_episode_steps == 300 and u.time_limit == 300
     assert env.action_space == gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
     obs, info = env.reset(seed=3)
@@ -212,7 +212,8 @@ def test_pushing_onto_the_target_succeeds_and_terminates():
 
 
 def test_timeout_truncates_with_outcome():
-    env = gym.make(ID, time_limit=20, max_episode_steps=20)
+    env = gym.make(ID, time_limit=20)
+    assert env.spec.max_episode_steps == 20 and env.unwrapped.time_limit == 20
     env.reset(seed=0)
     for i in range(20):
         _, _, term, trunc, info = env.step([0.0, 0.0])
@@ -223,6 +224,7 @@ def test_timeout_truncates_with_outcome():
 
 def test_default_time_limit_is_300_steps():
     env = gym.make(ID)
+    assert env.spec.max_episode_steps == 300
     env.reset(seed=0)
     for i in range(300):
         _, _, term, trunc, info = env.step([0.0, 0.0])
@@ -314,9 +316,17 @@ def test_sync_vector_env_carries_term_arrays():
     envs.close()
 
 
+def test_time_limit_is_the_one_episode_limit():
+    assert gym.spec(ID).max_episode_steps is None  # the limit is the env's kwarg
+    assert gym.make(ID, time_limit=40, max_episode_steps=40).spec.max_episode_steps == 40
+    assert gym.make(ID, time_limit=40, max_episode_steps=-1).spec.max_episode_steps == 40
+    for kwargs in ({"max_episode_steps": 100}, {"time_limit": 40, "max_episode_steps": 300}):
+        with pytest.raises(ValueError, match="time_limit"):
+            gym.make(ID, **kwargs)
+
+
 def test_registration_is_idempotent():
     before = gym.spec(ENV_ID)
     register_pusht_envs()
     register_pusht_envs()
     assert gym.spec(ENV_ID) is before
-    assert before.max_episode_steps == PushTEnv().time_limit

@@ -39,7 +39,7 @@ def test_spec_groups_and_weights():
     assert s.terms == ("task", "success", "action", "smoothness")
     assert s.base == {"task": 1.0, "success": 100.0}
     assert s.constraint == {"action": 1.0, "smoothness": 1.0}
-    assert s.w_c == 0.3 and s.report_w_c == 1.0
+    assert s.w_c == 0.3 and s.report_w_c == 1.0 and s.family == "pusht"
     np.testing.assert_array_equal(s.weights(), [1.0, 100.0, 0.3, 0.3])
     np.testing.assert_array_equal(s.base_weights(), [1.0, 100.0, 0.0, 0.0])
     with pytest.raises(ValueError, match="w_c"):
