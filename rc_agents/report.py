@@ -701,7 +701,7 @@ class ReportArgs:
     runs: Annotated[str | None, tyro.conf.Positional, tyro.conf.arg(metavar="RUNS_DIR")] = None
     """folder holding run directories (each with config.json and summary.json)."""
     runs_dir: str | None = None
-    """the same folder, as a flag (default: runs)."""
+    """the same folder, as a flag (runs/ when neither is given)."""
     out: str = "report"
     """write tables/, figures/ and report.md here."""
     figures: bool = True
