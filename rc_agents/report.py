@@ -114,7 +114,7 @@ def load_run(path: Path) -> Run:
     return Run(
         path=path,
         algo=str(config.get("algo") or summary.get("algo")),
-        family=config.get("reward_family"),
+        family=config.get("reward_family") or spec.get("family"),
         seed=config.get("seed", summary.get("seed")),
         settings=_flatten(settings),
         spec=spec,
