@@ -32,59 +32,65 @@ class PushTEnv(gym.Env):
     ## Description
     A round pusher pushes a T-shaped block across a walled table until the block covers a fixed
     target T: PushT, the planar pushing task of Florence et al. ("Implicit Behavioral Cloning",
-    CoRL 2021) as used by Chi et al. ("Diffusion Policy", RSS 2023), with its geometry (a 512-unit
-    table walled at 5 and 506, a pusher of radius 15, a T of 4 x 1 and 1 x 3 blocks of 30 units),
-    its 10 Hz control of a 100 Hz simulation, its quasi-static block (space damping 0: the block
-    moves only while pushed) and its success test (coverage > 95 %). Simulated with pymunk 7
-    (Chipmunk2D). Unlike PushT the pusher is velocity-controlled (PushT servos it to a commanded
-    position), block poses refer to the T's centroid, and the reward is split into named terms.
+    CoRL 2021) as used by Chi et al. ("Diffusion Policy", RSS 2023). It keeps PushT's geometry (a
+    512-unit table walled at 5 and 506, a pusher of radius 15, a T of a 120 x 30 bar and a 30 x 90
+    stem), its 10 Hz control of a 100 Hz simulation, its quasi-static block (space damping 0: the
+    block moves only while pushed; friction 0.5 between pusher and block) and its success test
+    (coverage > 95 %), simulated with pymunk 7 (Chipmunk2D). Unlike PushT, the pusher is
+    velocity-controlled (PushT servos it to a commanded position), poses refer to the T's centroid,
+    and the reward is split into named terms. ``rc_envs.pusht.controller.ScriptedPusher`` solves
+    99 % of the starts (990 of seeds 0-999).
 
     ## Action Space
-    ``Box(-1, 1, (2,), float32)``: the pusher's velocity command, held for the control step. The
-    pusher tracks it with a force-limited servo, so walls and a block wedged against a wall stop
-    it. Finite out-of-range actions are clipped; NaN/inf or a wrong shape raise ``ValueError``.
+    ``Box(-1, 1, (2,), float32)``: the pusher's velocity command, held for the control step. A
+    force-limited servo makes the pusher track it, so walls (and a block wedged against a wall)
+    stop it. Finite out-of-range actions are clipped; NaN/inf or a wrong shape raise
+    ``ValueError``.
 
-    | index | meaning               | min | max | unit              |
-    |-------|-----------------------|-----|-----|-------------------|
-    | 0     | pusher velocity along x | -1 | 1  | x 100 units/s     |
-    | 1     | pusher velocity along y | -1 | 1  | x 100 units/s     |
+    | index | meaning                 | min | max | unit          |
+    |-------|-------------------------|-----|-----|---------------|
+    | 0     | pusher velocity along x | -1  | 1   | x 100 units/s |
+    | 1     | pusher velocity along y | -1  | 1   | x 100 units/s |
 
     ## Observation Space
-    ``Box(-1, 1, (12,), float32)``; positions are table coordinates (origin at a corner, +y up)
-    as ``(p - 256) / 256``, theta is the T's angle (+y of the T frame points from the bar along the
-    stem):
+    ``Box(-1, 1, (12,), float32)``. Positions are table coordinates (origin at a corner, +y up)
+    mapped by ``(p - 256) / 256``; theta is the angle of the T frame, whose +y axis points from the
+    bar along the stem.
 
-    | indices | content                                   | range   |
-    |---------|-------------------------------------------|---------|
-    | 0-1     | pusher position (x, y)                    | [-1, 1] |
-    | 2-3     | pusher velocity (vx, vy) / 100            | [-1, 1] |
-    | 4-5     | block centroid (x, y)                     | [-1, 1] |
-    | 6-7     | block (cos theta, sin theta)              | [-1, 1] |
-    | 8-9     | target centroid (x, y), (0, 0)            | [-1, 1] |
-    | 10-11   | target (cos theta, sin theta), 45 degrees | [-1, 1] |
+    | indices | content                                         | range   |
+    |---------|-------------------------------------------------|---------|
+    | 0-1     | pusher position (x, y)                          | [-1, 1] |
+    | 2-3     | pusher velocity (vx, vy) / 100                  | [-1, 1] |
+    | 4-5     | block centroid (x, y)                           | [-1, 1] |
+    | 6-7     | block (cos theta, sin theta)                    | [-1, 1] |
+    | 8-9     | target centroid (x, y): (0, 0), the table centre | [-1, 1] |
+    | 10-11   | target (cos theta, sin theta): theta = pi / 4   | [-1, 1] |
 
     ## Rewards
     ``r = r_b + w_c r_c = task + 100 success + w_c (action + smoothness)``, returned as
     ``float(spec.term_vector(info["reward_terms"]) @ spec.weights())``; the unweighted terms are in
     ``info["reward_terms"]`` (Python floats), all computed after the transition:
 
-    - ``task`` = coverage = area(block T ∩ target T) / area(T), computed exactly (the two T's as
-      unions of two rectangles, intersected pairwise by polygon clipping); [0, 1]. Base, weight 1.
+    - ``task`` = coverage = area(block T ∩ target T) / area(T), exact: each T is two rectangles,
+      intersected pairwise by polygon clipping (PushT's score before its rescaling by 1 / 0.95);
+      [0, 1], and 0 while the two T's do not overlap. Base, weight 1.
     - ``success`` = 1 when coverage > ``success_coverage`` (0.95), else 0; the episode then
-      terminates. Base, weight 100, more than hovering just below the threshold is worth at
-      gamma = 0.99 (at most 0.95 / (1 - gamma) = 95). {0, 1}.
+      terminates. {0, 1}. Base, weight 100: more than hovering just below the threshold is worth
+      when truncation is bootstrapped (at most 0.95 / (1 - gamma) = 95 at gamma = 0.99).
     - ``action`` = -||a||_1 / 2 of the clipped action; [-1, 0]. Constraint, weight 1.
-    - ``smoothness`` = -||a_t - a_{t-1}||_1 / 4 of the clipped actions, with a_{-1} = 0 at every
+    - ``smoothness`` = -||a_t - a_{t-1}||_1 / 4 of the clipped actions, a_{-1} = 0 after every
       reset; [-1, 0]. Constraint, weight 1.
 
-    ``env.unwrapped.reward_spec`` holds the grouping; results are reported at ``w_c = 1``.
+    ``env.unwrapped.reward_spec`` holds the grouping (``family="pusht"``); results are reported
+    at ``w_c = 1`` (``report_w_c``): there the scripted pusher's episodes (seeds 0-49) average
+    r_b = 153 and r_c = -84 per episode, so the costs matter and solving the task still pays.
 
     ## Starting State
     PushT's distribution: the block's centroid uniform in [100, 400]^2 and its angle uniform in
-    [-pi, pi); the pusher uniform in [50, 450]^2, at rest, redrawn until it clears the block by
-    1 unit; a block drawn already covering the target beyond the threshold is redrawn. Everything
-    comes from ``self.np_random``. ``reset(options={"block": (x, y, theta), "pusher": (x, y)})``
-    sets either start instead (``ValueError`` if the T leaves the table or they overlap).
+    [-pi, pi); the pusher at rest, uniform in [50, 450]^2 and redrawn until it clears the block by
+    1 unit; a block drawn already beyond the success threshold is redrawn. Everything comes from
+    ``self.np_random``. ``reset(options={"block": (x, y, theta), "pusher": (x, y)})`` sets either
+    start instead (``ValueError`` if it leaves the table or they overlap).
 
     ## Episode End
     - Termination: coverage > ``success_coverage`` (``info["outcome"] == "goal"``,
@@ -96,17 +102,21 @@ class PushTEnv(gym.Env):
       ``max_episode_steps`` other than ``time_limit`` raises ``ValueError``.
       Otherwise ``info["outcome"]`` is ``None``.
 
-    Control step dt = 0.1 s = 10 pymunk steps of 0.01 s. Each reset builds a fresh pymunk space, so
-    the same seed and actions reproduce observations and rewards bit for bit.
+    Control step dt = 0.1 s = 10 pymunk steps of 0.01 s. Each reset builds a fresh pymunk space,
+    so the same seed and actions reproduce observations and rewards bit for bit, in any instance
+    and process.
 
     ## Arguments
-    | parameter            | type        | default | description                              |
-    |----------------------|-------------|---------|------------------------------------------|
-    | ``w_c``              | float       | 1.0     | constraint weight of the returned reward |
-    | ``render_mode``      | str or None | None    | "rgb_array": top-down frames             |
-    | ``success_coverage`` | float       | 0.95    | coverage that ends the episode, in (0, 1) |
-    | ``time_limit``       | int         | 300     | steps before truncation ("timeout")      |
-    | ``width``, ``height`` | int        | 512     | render size (pixels)                     |
+    | parameter             | type        | default | description                               |
+    |-----------------------|-------------|---------|-------------------------------------------|
+    | ``w_c``               | float       | 1.0     | constraint weight of the returned reward  |
+    | ``render_mode``       | str or None | None    | "rgb_array": top-down frames (numpy only) |
+    | ``success_coverage``  | float       | 0.95    | coverage that ends the episode, in (0, 1) |
+    | ``time_limit``        | int         | 300     | steps before truncation ("timeout")       |
+    | ``width``, ``height`` | int         | 512     | render size (pixels)                      |
+
+    A negative or non-finite ``w_c`` and other invalid values raise ``ValueError``; unknown
+    keyword arguments raise ``TypeError``.
 
     ## Version History
     - v0: initial version.
