@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -122,3 +124,48 @@ def test_bad_flags_exit_with_a_clear_message(flags, message, tmp_path):
     assert message in proc.stderr
     assert "Traceback" not in proc.stderr
     assert not any(tmp_path.iterdir())
+
+
+def metric_rows(run_dir: Path) -> list[dict]:
+    """metrics.jsonl without its wall-clock values (everything else is deterministic)."""
+    from rc_agents.runlog import WALL_CLOCK_KEYS
+
+    rows = [json.loads(line) for line in (run_dir / "metrics.jsonl").open()]
+    return [{k: v for k, v in r.items() if k not in WALL_CLOCK_KEYS} for r in rows]
+
+
+def test_sigkill_mid_run_then_resume_gives_identical_metrics(tmp_path):
+    """A real crash: the process is killed with SIGKILL mid-run, then resumed without a terminal
+    (``--no-progress`` is accepted next to ``--resume``)."""
+    flags = [
+        "--env-id", ENV, *TINY, "--total-timesteps", "4000", "--checkpoint-every", "1",
+        "--runs-dir", str(tmp_path),
+    ]  # fmt: skip
+    reference = run("rc_td3", *flags, "--run-name", "reference")
+    assert reference.returncode == 0, reference.stderr[-3000:]
+
+    killed_dir = tmp_path / "killed"
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    argv = [sys.executable, "-m", "rc_agents.rc_td3", *flags, "--run-name", "killed"]
+    proc = subprocess.Popen(argv, cwd=ROOT, env=env, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 240
+        # kill once a few iterations with gradient steps are logged (past the 500-step warm-up)
+        while time.monotonic() < deadline and proc.poll() is None:
+            metrics = killed_dir / "metrics.jsonl"
+            if metrics.exists() and metrics.read_text().count('"kind": "iteration"') >= 7:
+                break
+            time.sleep(0.05)
+        assert proc.poll() is None, "the run ended before it could be killed"
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=30)
+    finally:
+        proc.kill()
+    assert proc.returncode == -signal.SIGKILL
+    assert not (killed_dir / "summary.json").exists()
+
+    resumed = run("rc_td3", "--resume", str(killed_dir), "--no-progress")
+    assert resumed.returncode == 0, resumed.stderr[-3000:]
+    assert metric_rows(killed_dir) == metric_rows(tmp_path / "reference")
+    refused = run("rc_td3", "--resume", str(killed_dir), "--seed", "2")
+    assert refused.returncode != 0 and "drop --seed" in refused.stderr
