@@ -1,6 +1,7 @@
 """PushT-v0: the Gymnasium contract, terms and rewards, determinism, episode ends, bad input."""
 
-import hashlib
+import contextlib
+import io
 import math
 import os
 import subprocess
@@ -168,26 +169,29 @@ def test_same_seed_same_actions_same_trajectory():
     assert not np.array_equal(trajectory(gym.make(ID), 12)[0], trajectory(used, 11)[0])
 
 
-def digest(env) -> str:
-    """A hash of the observations and rewards of a fixed episode with pushing."""
-    from rc_envs.pusht.controller import ScriptedPusher
-
-    policy = ScriptedPusher()
-    obs, _ = env.reset(seed=4)
-    h = hashlib.sha256(obs.tobytes())
-    for _ in range(120):
-        obs, r, *_ = env.step(policy(obs))
-        h.update(obs.tobytes() + np.float64(r).tobytes())
-    return h.hexdigest()
+# A fixed episode with pushing; prints a hash of its observations and rewards.
+DIGEST = """
+import hashlib, gymnasium as gym, numpy as np, rc_envs
+from rc_envs.pusht.controller import ScriptedPusher
+env, policy = gym.make("rc_envs/PushT-v0"), ScriptedPusher()
+obs, _ = env.reset(seed=4)
+h = hashlib.sha256(obs.tobytes())
+for _ in range(120):
+    obs, r, *_ = env.step(policy(obs))
+    h.update(obs.tobytes() + np.float64(r).tobytes())
+print(h.hexdigest())
+"""
 
 
 def test_another_process_reproduces_it_and_exits_cleanly():
-    code = "import gymnasium as gym, rc_envs, tests.pusht.test_env as t; print(t.digest(gym.make(t.ID)))"
+    here = io.StringIO()
+    with contextlib.redirect_stdout(here):
+        exec(DIGEST, {})
     env = {**os.environ, "PYTHONHASHSEED": "123"}
     done = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True
+        [sys.executable, "-c", DIGEST], capture_output=True, text=True, env=env, check=True
     )
-    assert done.stdout.strip() == digest(gym.make(ID))
+    assert done.stdout == here.getvalue()
     assert "Exception ignored" not in done.stderr, done.stderr  # pymunk#270 at exit
 
 
