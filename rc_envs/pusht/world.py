@@ -29,11 +29,11 @@ PUSHER_FRICTION, BLOCK_FRICTION, WALL_FRICTION = 1.0, 0.5, 0.5
 class PushWorld:
     """One episode's pymunk space, built afresh so that every episode replays bit for bit.
 
-    Damping 0, as in PushT, removes all velocity at the start of each substep, so the block moves
-    only while it is pushed (quasi-static pushing on a table with friction). The pusher is a
-    dynamic disc that does not rotate; a ``PivotJoint`` with ``max_bias = 0`` to a kinematic control
-    body makes it track the commanded velocity with a bounded force, so it stops at walls.
-    Fresh chipmunk spaces are deterministic: same start, same commands, same floats.
+    Damping 0, as in PushT, removes all velocity before each substep's constraints are solved, so
+    the block moves only while it is pushed (quasi-static pushing). The pusher is a dynamic disc
+    that does not rotate; a ``PivotJoint`` with ``max_bias = 0`` to a kinematic control body makes
+    it track the commanded velocity with a bounded force, so it stops at walls. Fresh chipmunk
+    spaces are deterministic: same start, same commands, same floats.
     """
 
     def __init__(self, pusher: tuple[float, float], block: tuple[float, float, float]) -> None:
