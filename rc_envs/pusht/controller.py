@@ -56,8 +56,11 @@ class ScriptedPusher:
     error (``push_gain``, at least ``min_speed``) towards a point just inside the contact, so it
     stays on it as the block turns.
 
-    With the defaults it reaches coverage > 0.95 within 300 steps from 990 of the starts of
-    seeds 0-999 (median about 130 steps).
+    Contact points lie ``spacing`` apart; the pusher approaches to ``approach_gap`` off the face
+    and starts pushing within ``approach_tolerance`` of that spot; the orbit keeps
+    ``orbit_margin`` outside the block's bounding circle and advances at most ``orbit_step`` rad
+    per step. With the defaults it reaches coverage > 0.95 within 300 steps from 990 of the starts
+    of seeds 0-999.
     """
 
     spacing: float = 5.0
