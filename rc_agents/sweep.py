@@ -4,33 +4,55 @@
         --w-c 0.5 1.0 --seeds 1 2 3 4 --curricula auto off --dry-run
     python -m rc_agents.sweep ... --jobs 2 --extra="--checkpoint-every 10"   # flags for every run
     python -m rc_agents.sweep --envs rc_envs/MobileRobot-v0 --env-kwargs base_terms=gp,gpv,gpa
+    python -m rc_agents.sweep ... --list          # INDEX<TAB>NAME<TAB>COMMAND, one point a line
+    python -m rc_agents.sweep ... --index 7       # point 7 alone (a Slurm array task)
+    python -m rc_agents.sweep ... --backend submitit --slurm-partition cpu   # a Slurm job array
+    python -m rc_agents.sweep ... --backend ray --address auto               # Ray tasks
 
 Each point gets the deterministic name
 ``<algo>__<env>__<curriculum>__<reset>__wc<w_c>[__<key>-<value>...]__s<seed>``; a point whose run
 directory has a ``summary.json`` is skipped, one with only a ``checkpoint.pt`` is resumed, so
-re-running an interrupted sweep continues it. ``--jobs N`` runs N points at a time (default: cores
-divided by the torch threads of one run); each run's output goes to ``<runs_dir>/<name>.log`` and a
-progress bar counts finished points. The grid is ordered seed by seed, so the first finished points
-already compare every configuration. Aggregate with ``python -m rc_agents.report``.
+re-running an interrupted sweep continues it. Every backend runs ``command()``'s command line,
+derived when the point starts, so a retried or requeued point resumes too. ``--jobs N`` runs N
+points at a time (default: cores divided by the torch threads of one run); each run's output goes
+to ``<runs_dir>/<name>.log`` and a progress bar counts finished points. The grid is ordered seed by
+seed, so the first finished points already compare every configuration. Aggregate with
+``python -m rc_agents.report``; see docs/sweeps.md for Slurm and Ray.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import importlib.util
 import itertools
 import os
 import shlex
+import shutil
 import subprocess
 import sys
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import NamedTuple
+from typing import Annotated, Literal, NamedTuple
 
+import tyro
 from tqdm import tqdm
 
 ALGOS = ("rc_td3", "rc_sac")
 CURRICULA = ("auto", "static", "off")
 RESETS = ("none", "weights", "buffer")
+# The package each non-local backend imports, and the extra that installs it.
+ENGINES = {"submitit": ("submitit", "slurm"), "ray": ("ray", "ray")}
+# Flags that only a backend reads: set for another backend they are an error.
+BACKEND_FLAGS = {
+    "address": ("ray",),
+    "max_retries": ("submitit", "ray"),
+    "slurm_partition": ("submitit",),
+    "timeout_min": ("submitit",),
+    "submitit_cluster": ("submitit",),
+    "submitit_dir": ("submitit",),
+}
 
 
 @dataclass
@@ -56,13 +78,32 @@ class SweepArgs:
     total_timesteps: int = 1_000_000
     """environment steps of every run."""
     runs_dir: str = "runs"
-    """parent directory of the run directories."""
+    """parent directory of the run directories (for Slurm and Ray: on a filesystem every node shares)."""
     jobs: int | None = None
-    """grid points run at a time (default: CPU cores // torch threads of one run)."""
+    """points run at a time (local default: CPU cores // torch threads of one run; submitit: the
+    array's parallelism; ray: tasks in flight; default for both: no limit)."""
     extra: str = ""
     """further flags for every run, as one shell-quoted string (e.g. --extra="--torch-threads 2")."""
     dry_run: bool = False
     """print the commands instead of running them."""
+    list_grid: Annotated[bool, tyro.conf.arg(name="list")] = False
+    """print every point as INDEX<TAB>NAME<TAB>COMMAND, one a line, and exit."""
+    index: int | None = None
+    """run point INDEX of --list alone, on this machine (e.g. $SLURM_ARRAY_TASK_ID)."""
+    backend: Literal["local", "submitit", "ray"] = "local"
+    """local: a pool of --jobs processes; submitit: a Slurm job array; ray: one Ray task a point."""
+    address: str | None = None
+    """ray: the cluster's address ("auto": the one this node belongs to; default: start a local Ray)."""
+    max_retries: int = 3
+    """submitit: requeues of a timed-out job; ray: retries of a task whose worker died (both resume)."""
+    slurm_partition: str | None = None
+    """submitit: the Slurm partition (default: the cluster's)."""
+    timeout_min: int = 1440
+    """submitit: time limit of one job in minutes; a timed-out job is requeued and resumes."""
+    submitit_cluster: Literal["slurm", "local"] = "slurm"
+    """submitit: slurm, or local (the jobs as processes on this machine, for testing)."""
+    submitit_dir: str | None = None
+    """submitit: folder of its job files and logs (default: <runs_dir>/submitit)."""
 
 
 class Point(NamedTuple):
@@ -89,8 +130,19 @@ def parse_grid_kwargs(specs: list[str]) -> list[tuple[tuple[str, str], ...]]:
     return [tuple(combo) for combo in itertools.product(*axes)]
 
 
+def torch_threads(extra: str) -> int:
+    """The ``--torch-threads`` of one run in ``extra`` (the agents' default 1; 0: all cores)."""
+    flags = shlex.split(extra)
+    for i, flag in enumerate(flags):
+        if flag == "--torch-threads" and i + 1 < len(flags):
+            return int(flags[i + 1])
+        if flag.startswith("--torch-threads="):
+            return int(flag.partition("=")[2])
+    return 1
+
+
 def check(args: SweepArgs) -> None:
-    """Reject bad grid values before any run starts."""
+    """Reject bad grid values, flags and missing engines before any run starts."""
     for name, values, allowed in (
         ("algos", args.algos, ALGOS),
         ("curricula", args.curricula, CURRICULA),
@@ -110,6 +162,11 @@ def check(args: SweepArgs) -> None:
     for key in {k for combo in parse_grid_kwargs(args.env_kwargs) for k, _ in combo}:
         if key == "w_c":
             raise SystemExit("error: grid the constraint weight with --w-c, not --env-kwargs")
+    try:
+        threads = torch_threads(args.extra)
+    except ValueError as e:  # unbalanced quotes or a non-integer --torch-threads
+        raise SystemExit(f"error: --extra {args.extra!r}: {e}") from None
+    check_backend(args, threads)
     import gymnasium as gym
 
     import rc_envs  # noqa: F401  (registers the IDs)
@@ -119,6 +176,52 @@ def check(args: SweepArgs) -> None:
             gym.spec(env)
         except gym.error.Error as e:
             raise SystemExit(f"error: --envs {env!r}: {e}") from None
+    if args.index is not None:
+        n = len(points(args))
+        if not 0 <= args.index < n:
+            raise SystemExit(
+                f"error: --index {args.index} out of range: the grid has {n} points, 0 to {n - 1}"
+            )
+
+
+def check_backend(args: SweepArgs, threads: int) -> None:
+    """The backend flags of ``check``: known combinations, an installed engine, a runs dir."""
+    defaults = {f.name: f.default for f in dataclasses.fields(SweepArgs)}
+    for name, backends in BACKEND_FLAGS.items():
+        if getattr(args, name) != defaults[name] and args.backend not in backends:
+            flag = name.replace("_", "-")
+            raise SystemExit(f"error: --{flag} is a flag of --backend {' or '.join(backends)}")
+    if args.index is not None and (args.list_grid or args.backend != "local"):
+        raise SystemExit("error: --index runs one point here: it takes no --list or --backend")
+    if args.max_retries < 0 or args.timeout_min < 1:
+        raise SystemExit("error: --max-retries must be >= 0 and --timeout-min >= 1")
+    if args.backend != "local":
+        package, extra = ENGINES[args.backend]
+        if importlib.util.find_spec(package) is None:
+            raise SystemExit(
+                f"error: --backend {args.backend} needs the {package!r} package: "
+                f"pip install 'reward-curriculum[{extra}]'"
+            )
+        if threads == 0:
+            raise SystemExit(
+                f"error: --backend {args.backend} reserves --torch-threads CPUs for a run: "
+                "give --extra a number of threads, not 0"
+            )
+        slurm = args.backend == "submitit" and args.submitit_cluster == "slurm"
+        if slurm and shutil.which("sbatch") is None:
+            raise SystemExit(
+                "error: --backend submitit submits to Slurm, but there is no sbatch here "
+                "(--submitit-cluster local runs the jobs as processes on this machine)"
+            )
+    elsewhere = args.index is not None or args.backend != "local"
+    if not elsewhere or args.list_grid or args.dry_run:
+        return
+    parent = Path(args.runs_dir).resolve().parent
+    if not parent.is_dir():  # a mistyped shared path would otherwise be created on one node
+        raise SystemExit(
+            f"error: --runs-dir {args.runs_dir}: {parent} does not exist "
+            "(for an array job or a cluster, put the runs on a filesystem every node shares)"
+        )
 
 
 def points(args: SweepArgs) -> list[Point]:
@@ -168,51 +271,83 @@ def commands(args: SweepArgs) -> list[tuple[str, list[str]]]:
     return [command(p, args) for p in points(args)]
 
 
+def plan(point: Point, args: SweepArgs) -> tuple[str, list[str] | None]:
+    """``(run_name, argv)`` of the point as its run directory stands now: ``argv`` is None when
+    the run finished (``summary.json``) and ``--resume <run_dir>`` when it has a checkpoint."""
+    name, argv = command(point, args)
+    run_dir = Path(args.runs_dir) / name
+    if (run_dir / "summary.json").exists():  # written only when a run finishes
+        return name, None
+    if (run_dir / "checkpoint.pt").exists():
+        argv = [*argv[:3], "--resume", str(run_dir)]
+    return name, argv
+
+
+def run_point(point: Point, args: SweepArgs, echo: Callable[[str], object] = print) -> bool:
+    """Run one point to its end (skip it when finished, resume it when interrupted), its output
+    appended to ``<runs_dir>/<name>.log``; True when it finished. Every backend runs points through
+    this, so the command is derived where and when the point starts, and a retry resumes."""
+    name, argv = plan(point, args)
+    if argv is None:
+        echo(f"done     {name}")
+        return True
+    argv = [*argv, "--no-progress"]  # the run's output goes to its log; one bar, the grid's
+    echo(f"running  {' '.join(argv[1:])}")
+    Path(args.runs_dir).mkdir(parents=True, exist_ok=True)
+    with open(Path(args.runs_dir) / f"{name}.log", "a", encoding="utf-8") as log:
+        ok = subprocess.run(argv, stdout=log, stderr=subprocess.STDOUT).returncode == 0
+    echo(f"{'finished' if ok else 'FAILED  '} {name}")
+    return ok
+
+
 def default_jobs(extra: str) -> int:
     """CPU cores divided by the torch threads one run uses (``--torch-threads`` in ``extra``)."""
-    threads, extra = 1, shlex.split(extra)
-    if "--torch-threads" in extra:
-        threads = int(extra[extra.index("--torch-threads") + 1]) or (os.cpu_count() or 1)
-    return max(1, (os.cpu_count() or 1) // threads)
+    cores = os.cpu_count() or 1
+    return max(1, cores // (torch_threads(extra) or cores))
 
 
 def main(args: SweepArgs) -> int:
-    """Run (or print) the grid; returns the number of failed runs."""
+    """List, print or run the grid (or its point ``--index``); returns the number of failed runs."""
     check(args)
+    if args.backend != "local":  # workers elsewhere start in other directories
+        args = dataclasses.replace(args, runs_dir=os.path.abspath(args.runs_dir))
+    grid = points(args)
+    if args.list_grid:
+        for i, point in enumerate(grid):
+            name, argv = command(point, args)
+            print(f"{i}\t{name}\t{shlex.join(argv)}")
+        return 0
+    if args.index is not None:
+        grid = grid[args.index : args.index + 1]
     todo = []
-    for name, argv in commands(args):
-        run_dir = Path(args.runs_dir) / name
-        if (run_dir / "summary.json").exists():  # written only when a run finishes
+    for point in grid:
+        name, argv = plan(point, args)
+        if argv is None:
             print(f"done     {name}")
-            continue
-        if (run_dir / "checkpoint.pt").exists():
-            argv = [*argv[:3], "--resume", str(run_dir)]
-        todo.append((name, argv))
+        else:
+            todo.append((point, argv))
     if args.dry_run:
         for _, argv in todo:
             print("         " + " ".join(argv[1:]))
         return 0
+    if args.backend != "local":
+        from rc_agents import engines
+
+        run = engines.run_submitit if args.backend == "submitit" else engines.run_ray
+        return run([point for point, _ in todo], args)
     jobs = args.jobs or default_jobs(args.extra)
-    Path(args.runs_dir).mkdir(parents=True, exist_ok=True)
     bar = tqdm(total=len(todo), unit="run", desc=f"sweep ({jobs} at a time)")
 
-    def run(item: tuple[str, list[str]]) -> bool:
-        name, argv = item
-        argv = [*argv, "--no-progress"]  # the run's output goes to its log; one bar, the grid's
-        bar.write(f"running  {' '.join(argv[1:])}")
-        with open(Path(args.runs_dir) / f"{name}.log", "a", encoding="utf-8") as log:
-            ok = subprocess.run(argv, stdout=log, stderr=subprocess.STDOUT).returncode == 0
-        bar.write(f"{'finished' if ok else 'FAILED  '} {name}")
+    def run_one(point: Point) -> bool:
+        ok = run_point(point, args, echo=bar.write)
         bar.update()
         return ok
 
     with ThreadPoolExecutor(max_workers=jobs) as pool:
-        failed = sum(not ok for ok in pool.map(run, todo))
+        failed = sum(not ok for ok in pool.map(run_one, [point for point, _ in todo]))
     bar.close()
     return failed
 
 
 if __name__ == "__main__":
-    import tyro
-
     sys.exit(1 if main(tyro.cli(SweepArgs)) else 0)
