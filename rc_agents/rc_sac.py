@@ -105,8 +105,8 @@ class RCSAC:
         self.critic = TwinCritic(obs_dim + action_dim, hidden).to(self.device)  # Q1 and Q2
         self.critic_target = copy.deepcopy(self.critic)
         self.log_alpha = nn.Parameter(torch.tensor(math.log(args.alpha_init), device=self.device))
-        self._make_optimizers()
         self.updates = 0
+        self._make_optimizers()
         self._last_fit: float | None = None
         self._reset_stats()
 

@@ -97,8 +97,8 @@ class RCTD3:
         self.critic = TwinCritic(obs_dim + action_dim, hidden).to(self.device)  # Q1 and Q2
         self.actor_target = copy.deepcopy(self.actor)
         self.critic_target = copy.deepcopy(self.critic)
-        self._make_optimizers()
         self.updates = 0
+        self._make_optimizers()
         self._last_fit: float | None = None
         self._reset_stats()
 
@@ -144,14 +144,16 @@ class RCTD3:
         # is a constant here, so no critic gradients are computed.
         if self.updates % a.policy_delay == 0:
             self.critic.requires_grad_(False)
-            actor_loss = -self.critic(torch.cat([obs, self.actor(obs)], 1), member=0).mean()
+            pi = self.actor(obs)
+            q1_pi = self.critic(torch.cat([obs, pi], 1), member=0)
+            actor_loss = -q1_pi.mean()
             self.actor_opt.zero_grad()
             actor_loss.backward()
             self.actor_opt.step()
             self.critic.requires_grad_(True)
             polyak(self.critic_target, self.critic, a.tau)
             polyak(self.actor_target, self.actor, a.tau)
-            self._fit_sum += actor_loss.detach()
+            self._fit_sum -= q1_pi.detach().mean()  # the curriculum's fit loss J_{pi,Q}
             self._fit_n += 1
 
     @torch.no_grad()
