@@ -330,6 +330,8 @@ def main(args: SweepArgs) -> int:
         for _, argv in todo:
             print("         " + " ".join(argv[1:]))
         return 0
+    if not todo:
+        return 0
     if args.backend != "local":
         from rc_agents import engines
 

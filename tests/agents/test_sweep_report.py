@@ -1,10 +1,21 @@
-"""Sweep grids (dry run, skip / resume logic); the report is tested in test_report.py."""
+"""Sweep grids (dry run, skip / resume logic, --list / --index, flag checks); the report is tested
+in test_report.py, the Slurm and Ray engines in test_sweep_engines.py."""
 
 from __future__ import annotations
 
+import dataclasses
+import importlib.util
+import re
+import shlex
+import subprocess
+from pathlib import Path
+
 import pytest
+import tyro
 
 from rc_agents import sweep
+
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_sweep_grid_names_and_flags(capsys, tmp_path):
@@ -45,3 +56,99 @@ def test_sweep_skips_finished_runs_and_resumes_interrupted_ones(capsys, tmp_path
 def test_sweep_rejects_unknown_values():
     with pytest.raises(SystemExit, match="curricula"):
         sweep.check(sweep.SweepArgs(curricula=["sometimes"]))
+
+
+def test_sweep_list_prints_index_name_and_command_of_every_point(capsys, tmp_path):
+    args = sweep.SweepArgs(
+        seeds=[1, 2], curricula=["auto", "off"], runs_dir=str(tmp_path), list_grid=True
+    )
+    assert sweep.main(args) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert [line.split("\t")[:2] for line in lines] == [
+        [str(i), name] for i, (name, _) in enumerate(sweep.commands(args))
+    ]
+    assert [shlex.split(line.split("\t")[2]) for line in lines] == [
+        a for _, a in sweep.commands(args)
+    ]
+    assert not any(tmp_path.iterdir())
+
+
+def test_sweep_index_runs_one_point_with_skip_and_resume(capsys, tmp_path):
+    args = sweep.SweepArgs(seeds=[1, 2, 3], curricula=["off"], runs_dir=str(tmp_path), dry_run=True)
+    names = [n for n, _ in sweep.commands(args)]
+    sweep.main(dataclasses.replace(args, index=1))
+    (out,) = capsys.readouterr().out.splitlines()
+    assert f"--run-name {names[1]}" in out
+    (tmp_path / names[1]).mkdir()
+    (tmp_path / names[1] / "checkpoint.pt").write_bytes(b"")
+    sweep.main(dataclasses.replace(args, index=1))
+    assert capsys.readouterr().out.split()[-2:] == ["--resume", str(tmp_path / names[1])]
+    (tmp_path / names[1] / "summary.json").write_text("{}")
+    sweep.main(dataclasses.replace(args, index=1))
+    assert capsys.readouterr().out == f"done     {names[1]}\n"
+
+
+def test_run_point_derives_the_command_when_it_starts(monkeypatch, tmp_path):
+    args = sweep.SweepArgs(seeds=[1], curricula=["off"], runs_dir=str(tmp_path / "runs"))
+    (point,) = sweep.points(args)
+    name, _ = sweep.command(point, args)
+    calls = []
+
+    def fake_run(argv, **kwargs):
+        calls.append(argv)
+        return subprocess.CompletedProcess(argv, 0 if len(calls) > 1 else 1)
+
+    monkeypatch.setattr(sweep.subprocess, "run", fake_run)
+    assert not sweep.run_point(point, args, echo=lambda _: None)
+    (tmp_path / "runs" / name).mkdir()
+    (tmp_path / "runs" / name / "checkpoint.pt").write_bytes(b"")  # the first try checkpointed
+    assert sweep.run_point(point, args, echo=lambda _: None)
+    assert "--resume" not in calls[0]
+    assert calls[1][3:] == ["--resume", str(tmp_path / "runs" / name), "--no-progress"]
+    assert (tmp_path / "runs" / f"{name}.log").exists()
+
+
+@pytest.mark.parametrize(
+    "changes, message",
+    [
+        ({"index": 4}, "--index 4 out of range: the grid has 4 points, 0 to 3"),
+        ({"index": -1}, "--index -1 out of range"),
+        ({"index": 0, "backend": "ray"}, "--index runs one point here"),
+        ({"index": 0, "list_grid": True}, "--index runs one point here"),
+        ({"address": "auto"}, "--address is a flag of --backend ray"),
+        ({"slurm_partition": "cpu", "backend": "ray"}, "--slurm-partition is a flag of --backend"),
+        ({"extra": "--torch-threads two"}, "--extra '--torch-threads two'"),
+        ({"extra": "--flag 'unclosed"}, "--extra"),
+        ({"index": 0, "runs_dir": "/no/such/dir/runs"}, "/no/such/dir does not exist"),
+        ({"backend": "submitit", "submitit_cluster": "local", "timeout_min": 0}, "--timeout-min"),
+    ],
+)
+def test_sweep_rejects_bad_flags_before_anything_starts(changes, message):
+    args = dataclasses.replace(sweep.SweepArgs(seeds=[1, 2], curricula=["auto", "off"]), **changes)
+    with pytest.raises(SystemExit, match=re.escape(message)):
+        sweep.check(args)
+
+
+@pytest.mark.parametrize("backend, extra", [("ray", "ray"), ("submitit", "slurm")])
+def test_sweep_names_the_extra_of_a_missing_engine(monkeypatch, backend, extra):
+    find_spec = importlib.util.find_spec
+    monkeypatch.setattr(
+        importlib.util, "find_spec", lambda name: None if name == backend else find_spec(name)
+    )
+    with pytest.raises(SystemExit) as e:
+        sweep.check(sweep.SweepArgs(backend=backend))
+    assert str(e.value) == (
+        f"error: --backend {backend} needs the {backend!r} package: "
+        f"pip install 'reward-curriculum[{extra}]'"
+    )
+
+
+def test_sbatch_example_array_covers_its_grid():
+    text = (ROOT / "docs" / "examples" / "sweep.sbatch").read_text()
+    (grid,) = re.findall(r"^GRID=\((.*)\)$", text, flags=re.M)
+    (first, last) = re.search(r"^#SBATCH --array=(\d+)-(\d+)$", text, flags=re.M).groups()
+    args = tyro.cli(sweep.SweepArgs, args=shlex.split(grid))
+    sweep.check(args)
+    assert (int(first), int(last)) == (0, len(sweep.points(args)) - 1)
+    assert 'srun python -m rc_agents.sweep "${GRID[@]}" --runs-dir' in text
+    assert '--index "$SLURM_ARRAY_TASK_ID"' in text
