@@ -26,12 +26,21 @@ if (
 import gymnasium as gym
 
 from rc_envs.dmc import DMC_IDS, register_dmc_envs
+from rc_envs.interop import ConstraintCost, VectorReward
 from rc_envs.pusht import register_pusht_envs
 from rc_envs.robot import register_robot_envs
 from rc_envs.spec import RewardSpec
 from rc_envs.wrappers import ActionPenalty, DecomposedReward
 
-__all__ = ["DMC_IDS", "ActionPenalty", "DecomposedReward", "RewardSpec", "reward_spec_of"]
+__all__ = [
+    "DMC_IDS",
+    "ActionPenalty",
+    "ConstraintCost",
+    "DecomposedReward",
+    "RewardSpec",
+    "VectorReward",
+    "reward_spec_of",
+]
 __version__ = "0.1.0"
 
 
