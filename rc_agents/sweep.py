@@ -284,8 +284,8 @@ def plan(point: Point, args: SweepArgs) -> tuple[str, list[str] | None]:
 
 
 def run_point(point: Point, args: SweepArgs, echo: Callable[[str], object] = print) -> bool:
-    """Run one point to its end (skip it when finished, resume it when interrupted), its output
-    appended to ``<runs_dir>/<name>.log``; True when it finished. Every backend runs points through
+    """Run one point to its end (skip it when finished, resume it when interrupted), its command
+    and output appended to ``<runs_dir>/<name>.log``; True when it finished. Every backend runs points through
     this, so the command is derived where and when the point starts, and a retry resumes."""
     name, argv = plan(point, args)
     if argv is None:
@@ -295,6 +295,8 @@ def run_point(point: Point, args: SweepArgs, echo: Callable[[str], object] = pri
     echo(f"running  {' '.join(argv[1:])}")
     Path(args.runs_dir).mkdir(parents=True, exist_ok=True)
     with open(Path(args.runs_dir) / f"{name}.log", "a", encoding="utf-8") as log:
+        log.write(f"$ {shlex.join(argv)}\n")  # each try's command: a fresh start or a resume
+        log.flush()
         ok = subprocess.run(argv, stdout=log, stderr=subprocess.STDOUT).returncode == 0
     echo(f"{'finished' if ok else 'FAILED  '} {name}")
     return ok

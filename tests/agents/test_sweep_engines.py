@@ -190,7 +190,12 @@ def test_ray_backend_resumes_a_run_whose_worker_is_killed(tmp_path):
         sweep_thread.join(timeout=240)
         assert result == [0]
         assert finished(args) == [True]
-        assert "--resume" in (tmp_path / "runs" / f"{name}.log").read_text()
+        tries = [
+            line
+            for line in (tmp_path / "runs" / f"{name}.log").read_text().splitlines()
+            if line.startswith("$ ")
+        ]
+        assert len(tries) == 2 and "--resume" not in tries[0] and "--resume" in tries[1]
     finally:
         ray.shutdown()
 

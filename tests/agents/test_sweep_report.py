@@ -105,7 +105,8 @@ def test_run_point_derives_the_command_when_it_starts(monkeypatch, tmp_path):
     assert sweep.run_point(point, args, echo=lambda _: None)
     assert "--resume" not in calls[0]
     assert calls[1][3:] == ["--resume", str(tmp_path / "runs" / name), "--no-progress"]
-    assert (tmp_path / "runs" / f"{name}.log").exists()
+    log = (tmp_path / "runs" / f"{name}.log").read_text().splitlines()
+    assert log == [f"$ {shlex.join(calls[0])}", f"$ {shlex.join(calls[1])}"]
 
 
 @pytest.mark.parametrize(
