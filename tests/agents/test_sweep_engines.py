@@ -12,6 +12,7 @@ import threading
 import time
 import types
 from pathlib import Path
+from typing import NamedTuple
 
 import pytest
 
@@ -153,7 +154,7 @@ def test_submitit_local_executor_runs_a_tiny_grid(tmp_path):
 
 
 def training_process(name: str) -> int | None:
-    """The pid of the training process of run ``name`` (started by a Ray worker), if any."""
+    """The pid of the training process of run ``name``, if any."""
     for entry in Path("/proc").iterdir():
         try:
             cmdline = (entry / "cmdline").read_bytes().split(b"\0")
@@ -164,38 +165,74 @@ def training_process(name: str) -> int | None:
     return None
 
 
+def wait_for_training(name: str, checkpoint: Path) -> int:
+    """The pid of run ``name``'s training process once ``checkpoint`` exists."""
+    deadline = time.monotonic() + 120
+    while not checkpoint.exists() and time.monotonic() < deadline:
+        time.sleep(0.2)
+    train = training_process(name)
+    assert checkpoint.exists() and train is not None
+    return train
+
+
+def parent(pid: int) -> int:
+    return int(Path(f"/proc/{pid}/stat").read_text().split()[3])
+
+
+def tries(log: Path) -> list[str]:
+    """The commands of a run's tries, as run_point heads each in the log."""
+    return [line for line in log.read_text().splitlines() if line.startswith("$ ")]
+
+
+class Started(NamedTuple):
+    args: sweep.SweepArgs
+    name: str
+    thread: threading.Thread
+    result: list
+    train: int
+
+
+def start_point(tmp_path: Path, **changes) -> Started:
+    """``sweep.main`` in a thread on one 3000-step point that checkpoints every iteration; returns
+    once it has a checkpoint, with the pid of its training process."""
+    args = tiny_grid(tmp_path, seeds=[1], total_timesteps=3000, **changes)
+    args.extra += " --checkpoint-every 1"
+    name, _ = sweep.command(sweep.points(args)[0], args)
+    result: list = []
+    thread = threading.Thread(target=lambda: result.append(sweep.main(args)), daemon=True)
+    thread.start()
+    train = wait_for_training(name, tmp_path / "runs" / name / "checkpoint.pt")
+    return Started(args, name, thread, result, train)
+
+
+def assert_resumed_once(run: Started) -> None:
+    run.thread.join(timeout=240)
+    assert run.result == [0]
+    assert finished(run.args) == [True]
+    first, second = tries(Path(run.args.runs_dir) / f"{run.name}.log")
+    assert "--resume" not in first and "--resume" in second
+
+
+@pytest.mark.slow
+def test_submitit_requeues_a_preempted_job_which_resumes(tmp_path):
+    pytest.importorskip("submitit")
+    run = start_point(tmp_path, backend="submitit", submitit_cluster="local")
+    os.kill(parent(run.train), signal.SIGUSR2)  # Slurm's preemption signal, to this test's job
+    assert_resumed_once(run)
+
+
 @pytest.mark.slow
 def test_ray_backend_resumes_a_run_whose_worker_is_killed(tmp_path):
     ray = pytest.importorskip("ray")
     ray.init(num_cpus=2, include_dashboard=False)
     try:
-        args = tiny_grid(tmp_path, seeds=[1], backend="ray", total_timesteps=3000)
-        args.extra += " --checkpoint-every 1"
-        name, _ = sweep.command(sweep.points(args)[0], args)
-        result = []
-        sweep_thread = threading.Thread(target=lambda: result.append(sweep.main(args)))
-        sweep_thread.start()
-        checkpoint = tmp_path / "runs" / name / "checkpoint.pt"
-        deadline = time.monotonic() + 120
-        while not checkpoint.exists() and time.monotonic() < deadline:
-            time.sleep(0.2)
-        train = training_process(name)
-        assert checkpoint.exists() and train is not None
-        worker = int(Path(f"/proc/{train}/stat").read_text().split()[3])
-        os.kill(worker, signal.SIGKILL)  # the Ray worker this test's ray.init started
+        run = start_point(tmp_path, backend="ray")
+        os.kill(parent(run.train), signal.SIGKILL)  # the Ray worker this test's ray.init started
         deadline = time.monotonic() + 30
-        while Path(f"/proc/{train}").exists() and time.monotonic() < deadline:
+        while Path(f"/proc/{run.train}").exists() and time.monotonic() < deadline:
             time.sleep(0.2)
-        assert not Path(f"/proc/{train}").exists(), "the run outlived its worker"
-        sweep_thread.join(timeout=240)
-        assert result == [0]
-        assert finished(args) == [True]
-        tries = [
-            line
-            for line in (tmp_path / "runs" / f"{name}.log").read_text().splitlines()
-            if line.startswith("$ ")
-        ]
-        assert len(tries) == 2 and "--resume" not in tries[0] and "--resume" in tries[1]
+        assert not Path(f"/proc/{run.train}").exists(), "the run outlived its worker"
+        assert_resumed_once(run)
     finally:
         ray.shutdown()
 
