@@ -23,6 +23,7 @@ seed, so the first finished points already compare every configuration. Aggregat
 from __future__ import annotations
 
 import dataclasses
+import fcntl
 import importlib.util
 import itertools
 import os
@@ -285,16 +286,25 @@ def plan(point: Point, args: SweepArgs) -> tuple[str, list[str] | None]:
 
 def run_point(point: Point, args: SweepArgs, echo: Callable[[str], object] = print) -> bool:
     """Run one point to its end (skip it when finished, resume it when interrupted), its command
-    and output appended to ``<runs_dir>/<name>.log``; True when it finished. Every backend runs points through
-    this, so the command is derived where and when the point starts, and a retry resumes."""
-    name, argv = plan(point, args)
-    if argv is None:
-        echo(f"done     {name}")
-        return True
-    argv = [*argv, "--no-progress"]  # the run's output goes to its log; one bar, the grid's
-    echo(f"running  {' '.join(argv[1:])}")
+    and output appended to ``<runs_dir>/<name>.log``; True when it finished. Every backend runs
+    points through this, so the command is derived where and when the point starts (a retry
+    resumes), under a lock on the log that the run holds too (a point runs once at a time)."""
+    name, _ = command(point, args)
     Path(args.runs_dir).mkdir(parents=True, exist_ok=True)
     with open(Path(args.runs_dir) / f"{name}.log", "a", encoding="utf-8") as log:
+        try:
+            fcntl.flock(log, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            echo(f"busy     {name}: another process runs it")
+            return False
+        except OSError:
+            pass  # a filesystem without locks: run unguarded
+        _, argv = plan(point, args)
+        if argv is None:
+            echo(f"done     {name}")
+            return True
+        argv = [*argv, "--no-progress"]  # the run's output goes to its log; one bar, the grid's
+        echo(f"running  {' '.join(argv[1:])}")
         log.write(f"$ {shlex.join(argv)}\n")  # each try's command: a fresh start or a resume
         log.flush()
         ok = subprocess.run(argv, stdout=log, stderr=subprocess.STDOUT).returncode == 0

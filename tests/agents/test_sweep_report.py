@@ -4,6 +4,7 @@ in test_report.py, the Slurm and Ray engines in test_sweep_engines.py."""
 from __future__ import annotations
 
 import dataclasses
+import fcntl
 import importlib.util
 import re
 import shlex
@@ -153,3 +154,15 @@ def test_sbatch_example_array_covers_its_grid():
     assert (int(first), int(last)) == (0, len(sweep.points(args)) - 1)
     assert 'srun python -m rc_agents.sweep "${GRID[@]}" --runs-dir' in text
     assert '--index "$SLURM_ARRAY_TASK_ID"' in text
+
+
+def test_run_point_leaves_a_point_that_another_process_runs(monkeypatch, tmp_path):
+    args = sweep.SweepArgs(seeds=[1], curricula=["off"], runs_dir=str(tmp_path))
+    (point,) = sweep.points(args)
+    name, _ = sweep.command(point, args)
+    monkeypatch.setattr(sweep.subprocess, "run", lambda *a, **kw: pytest.fail("ran twice"))
+    echoed = []
+    with open(tmp_path / f"{name}.log", "a") as held:  # as a running run holds its log
+        fcntl.flock(held, fcntl.LOCK_EX)
+        assert not sweep.run_point(point, args, echo=echoed.append)
+    assert echoed == [f"busy     {name}: another process runs it"]
