@@ -79,12 +79,12 @@ class SweepArgs:
     total_timesteps: int = 1_000_000
     """environment steps of every run."""
     runs_dir: str = "runs"
-    """parent directory of the run directories (for Slurm and Ray: on a filesystem every node shares)."""
+    """parent directory of the run directories (Slurm, Ray: on a filesystem all nodes share)."""
     jobs: int | None = None
     """points run at a time (local default: CPU cores // torch threads of one run; submitit: the
     array's parallelism; ray: tasks in flight; default for both: no limit)."""
     extra: str = ""
-    """further flags for every run, as one shell-quoted string (e.g. --extra="--torch-threads 2")."""
+    """further flags for every run, as one shell-quoted string (--extra="--torch-threads 2")."""
     dry_run: bool = False
     """print the commands instead of running them."""
     list_grid: Annotated[bool, tyro.conf.arg(name="list")] = False
@@ -94,9 +94,9 @@ class SweepArgs:
     backend: Literal["local", "submitit", "ray"] = "local"
     """local: a pool of --jobs processes; submitit: a Slurm job array; ray: one Ray task a point."""
     address: str | None = None
-    """ray: the cluster's address ("auto": the one this node belongs to; default: start a local Ray)."""
+    """ray: the cluster's address ("auto": this node's cluster; default: start a local Ray)."""
     max_retries: int = 3
-    """submitit: requeues of a timed-out job; ray: retries of a task whose worker died (both resume)."""
+    """submitit: requeues of a timed-out job; ray: retries of a task whose worker died."""
     slurm_partition: str | None = None
     """submitit: the Slurm partition (default: the cluster's)."""
     timeout_min: int = 1440

@@ -1,5 +1,5 @@
 #!/bin/bash
-# A sweep as a Slurm job array: array task K runs grid point K of `python -m rc_agents.sweep --list`.
+# A sweep as a Slurm job array: array task K runs point K of `python -m rc_agents.sweep --list`.
 #
 # The array must cover the grid: with GRID as below,
 #   N=$(python -m rc_agents.sweep "${GRID[@]}" --list | wc -l)     # 16 here
