@@ -349,7 +349,7 @@ def main(args: SweepArgs) -> int:
 
         run = engines.run_submitit if args.backend == "submitit" else engines.run_ray
         return run([point for point, _ in todo], args)
-    jobs = args.jobs or default_jobs(args.extra)
+    jobs = min(args.jobs or default_jobs(args.extra), len(todo))
     bar = tqdm(total=len(todo), unit="run", desc=f"sweep ({jobs} at a time)")
 
     def run_one(point: Point) -> bool:
