@@ -1,22 +1,43 @@
-"""``make demo``: a short RC-TD3 run with the automatic reward curriculum, then its learning curve.
+"""``make demo``: TD3 and RC-TD3 side by side, live, next to the committed full-budget result.
 
-    python -m rc_agents.demo                      # cartpole-swingup, 30k steps, ~2 minutes on a CPU
-    python -m rc_agents.demo --total-timesteps 100000 --switch-threshold -50 --switch-patience 20
+    python -m rc_agents.demo                    # cartpole-swingup, 40k steps: ~3 min on 2 idle cores
+    python -m rc_agents.demo --env-id rc_envs/finger-spin-v0 --total-timesteps 60000
 
-Trains RC-TD3 with the paper's settings except the switch rule, scaled down to the short budget:
-Gamma = -1.5 and m = 3 instead of the paper's -50 and 20 (on DM Control the fit loss -Q1 only
-reaches -50 after a few hundred thousand steps). Prints the switch step and the per-term returns
-and writes ``learning_curve.png`` (episode returns over steps, switch marked) into the run directory.
+Runs the baseline (``--curriculum off``: the full reward from the start) and RC-TD3 (the automatic
+switch with the paper's Gamma and m, nothing scaled down) at the same time, one process per core, on
+the same seed and at w_c = 1, then prints their per-term returns side by side and writes
+``demo.png``: the live runs' base return r_b and action term per episode, and beside them the
+training curves of the committed reproduction runs (``docs/results/runs``, the full budget, several
+seeds) of ``--committed-env``, labelled as such.
+
+A few minutes are far too few for the paper's switch (on DM Control it comes after a few hundred
+thousand steps), so live RC-TD3 is still in phase 0, training on r_b alone, and its return at
+w_c = 1 is the lower one. What the live runs show is the start of the paper's story: TD3 on the full
+reward shrinks its actions within a few thousand steps and gives up the task (on cartpole-swingup
+its base return drops to about 0), while RC-TD3 learns the task first. The committed curves show how
+the full-budget runs go on after the switch.
 """
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from rc_agents import rc_td3
+import numpy as np
+from matplotlib.figure import Figure
+from tqdm import tqdm
+
+from rc_agents import sweep
+from rc_agents.figures import curve
+from rc_agents.report import group_runs, load_runs
 from rc_agents.runlog import read_metrics
+
+ROOT = Path(__file__).resolve().parent.parent
+LABELS = {"off": "TD3 (full reward from the start)", "auto": "RC-TD3 (curriculum, auto switch)"}
 
 
 @dataclass
@@ -24,104 +45,148 @@ class DemoArgs:
     """Flags of the demo."""
 
     env_id: str = "rc_envs/cartpole-swingup-v0"
-    """a DM Control ID of rc_envs (any env with a RewardSpec works)."""
-    w_c: float | None = None
-    """constraint weight of the env (default: the env's own, 1.0 on DM Control)."""
-    total_timesteps: int = 30_000
-    """environment steps of the run."""
-    learning_starts: int = 5_000
-    """random-action warm-up steps."""
-    switch_threshold: float = -1.5
-    """Gamma of the automatic switch (the paper uses -50 over runs of millions of steps)."""
-    switch_patience: int = 3
-    """m of the automatic switch (the paper uses 20)."""
+    """the live runs' task: any rc_envs ID with an action term."""
+    total_timesteps: int = 40_000
+    """environment steps of each live run (10k of them random warm-up)."""
     seed: int = 1
-    """run seed."""
+    """seed of both live runs."""
     runs_dir: str = "runs"
-    """parent directory of the run directory."""
+    """parent directory of the demo's run directories."""
+    committed_env: str = "rc_envs/finger-spin-v0"
+    """the task whose committed full-budget runs are drawn beside the live ones."""
+    results_dir: str = str(ROOT / "docs" / "results" / "runs")
+    """the committed runs (docs/results/runs)."""
     copy_png_to: str | None = None
-    """also write the learning curve to this path (e.g. docs/img/demo_learning_curve.png)."""
+    """also write the figure to this path (e.g. docs/img/demo.png)."""
 
 
-def plot(run_dir: Path, out: Path, title: str) -> None:
-    """Learning curve of a run: returns at report weights, base return and every term per episode."""
-    import matplotlib
+def live_runs(demo: DemoArgs, runs_dir: Path) -> dict[str, Path]:
+    """Run baseline and RC-TD3 in parallel with a progress bar over both; their run dirs."""
+    grid = sweep.SweepArgs(
+        algos=["rc_td3"], envs=[demo.env_id], w_c=[1.0], seeds=[demo.seed],
+        curricula=["off", "auto"], total_timesteps=demo.total_timesteps, runs_dir=str(runs_dir),
+        extra="--no-progress --eval-every 0 --summary-window 10000",
+    )  # fmt: skip
+    sweep.check(grid)
+    runs_dir.mkdir(parents=True, exist_ok=True)
+    procs, dirs = {}, {}
+    for name, argv in sweep.commands(grid):
+        mode = argv[argv.index("--curriculum") + 1]
+        log = open(runs_dir / f"{name}.log", "w", encoding="utf-8")  # noqa: SIM115 (closed below)
+        procs[mode] = (subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT), log)
+        dirs[mode] = runs_dir / name
+    bar = tqdm(total=2 * demo.total_timesteps, unit="step", desc="TD3 and RC-TD3")
+    while any(p.poll() is None for p, _ in procs.values()):
+        time.sleep(1.0)
+        bar.n = sum(last_step(d) for d in dirs.values())
+        bar.refresh()
+    bar.n = sum(last_step(d) for d in dirs.values())
+    bar.close()
+    for mode, (proc, log) in procs.items():
+        log.close()
+        if proc.returncode != 0:
+            sys.exit(f"error: the {mode} run failed; see {log.name}")
+    return dirs
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
-    episodes = read_metrics(run_dir, "episode")
-    switches = [r["step"] for r in read_metrics(run_dir, "switch")]
-    steps = [e["step"] for e in episodes]
-    fig, ax = plt.subplots(figsize=(7, 4), dpi=110)
-    ax.plot(steps, [e["return_report"] for e in episodes], "o-", label="return r (report w_c)")
-    ax.plot(steps, [e["return_base"] for e in episodes], "s--", label="base return r_b")
-    for key in [k for k in episodes[0] if k.startswith("term/")]:
-        ax.plot(steps, [e[key] for e in episodes], ":", alpha=0.8, label=f"term {key[5:]}")
-    for s in switches:
-        ax.axvline(s, color="gray", ls="--", lw=1.5)
-        ax.annotate(
-            f"switch @ {s}",
-            (s, ax.get_ylim()[1]),
-            ha="right",
-            va="top",
-            fontsize=8,
-            rotation=90,
-            color="gray",
+def last_step(run_dir: Path) -> int:
+    """The env step of the newest record in a (running) run's metrics.jsonl."""
+    path = run_dir / "metrics.jsonl"
+    if not path.exists():
+        return 0
+    with open(path, "rb") as f:
+        lines = f.read()[-4096:].splitlines()
+    for line in reversed(lines):
+        try:
+            return int(json.loads(line)["step"])
+        except (ValueError, KeyError):
+            continue
+    return 0
+
+
+def print_table(dirs: dict[str, Path]) -> None:
+    """Per-term returns of the last window's episodes, baseline and RC side by side."""
+    summaries = {m: json.loads((d / "summary.json").read_text()) for m, d in dirs.items()}
+    rows = [
+        ("return r at report w_c = 1", "return_report_last"),
+        ("base return r_b", "return_base_last"),
+    ]
+    rows += [(f"term {k[5:-5]}", k) for k in summaries["off"] if k.startswith("term/")]
+    window = summaries["off"]["window"]
+    print(f"\nmean over the episodes of the last {window} steps:")
+    print(f"  {'':<28}{'TD3':>10}{'RC-TD3':>10}")
+    for label, key in rows:
+        print(f"  {label:<28}{summaries['off'][key]:>10.1f}{summaries['auto'][key]:>10.1f}")
+    rc = read_metrics(dirs["auto"], "iteration")[-1]
+    threshold = json.loads((dirs["auto"] / "config.json").read_text())["switch_threshold"]
+    fit = "none yet (warm-up)" if rc["fit_loss"] is None else f"{rc['fit_loss']:.1f}"
+    print(f"  RC-TD3 is in phase {rc['phase']}; fit loss {fit}, switch threshold {threshold}")
+
+
+def committed_curves(results_dir: Path, env_id: str) -> list[tuple[str, object, int]]:
+    """``(label, Curve, seeds)`` of the committed RC-TD3 and TD3 runs of ``env_id`` at w_c = 1."""
+    if not results_dir.is_dir():
+        return []
+    runs = load_runs(results_dir)
+    runs = [r for r in runs if r.settings.get("env_id") == env_id and r.algo == "rc_td3"]
+    out = []
+    for group in group_runs(runs):
+        if group.w_c == 1.0 and (group.is_rc or group.is_baseline):
+            c = curve(group)
+            if c is not None:
+                out.append((LABELS[group.curriculum], c, len(group.runs)))
+    return sorted(out, key=lambda item: item[0])
+
+
+def plot(demo: DemoArgs, dirs: dict[str, Path], out: Path) -> None:
+    """Live r_b and action term per episode, and the committed full-budget curves."""
+    fig = Figure(figsize=(15, 4))
+    ax_base, ax_action, ax_committed = fig.subplots(1, 3)
+    for i, mode in enumerate(("off", "auto")):
+        episodes = read_metrics(dirs[mode], "episode")
+        k = np.array([e["step"] for e in episodes]) / 1000
+        ax_base.plot(k, [e["return_base"] for e in episodes], "o-", ms=3, color=f"C{i}")
+        ax_action.plot(k, [e["term/action"] for e in episodes], "o-", ms=3, color=f"C{i}")
+        ax_base.plot([], [], color=f"C{i}", label=LABELS[mode])
+    ax_base.set_title(f"live, this machine: base return r_b (seed {demo.seed})", fontsize=9)
+    ax_action.set_title("live: action term -||a||_1/d summed over the episode", fontsize=9)
+    ax_base.legend(fontsize=7)
+    curves = committed_curves(Path(demo.results_dir), demo.committed_env)
+    for i, (label, c, seeds) in enumerate(curves):
+        color = "C0" if label.startswith("TD3") else "C1"
+        ax_committed.plot(c.steps / 1000, c.median, color=color, label=f"{label}, {seeds} seeds")
+        ax_committed.fill_between(c.steps / 1000, c.q25, c.q75, color=color, alpha=0.2, lw=0)
+        for s in c.switches:
+            ax_committed.axvline(s / 1000, color=color, ls="--", lw=0.8, alpha=0.7, zorder=i)
+    if curves:
+        ax_committed.set_title(
+            f"committed runs of {demo.committed_env} (docs/results): return at w_c = 1,\n"
+            "median and IQR of the 50k-step running mean; dashed: switch steps",
+            fontsize=9,
         )
-    ax.set_xlabel("environment step")
-    ax.set_ylabel("episode return")
-    ax.set_title(title)
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3)
+        ax_committed.legend(fontsize=7)
+    else:
+        ax_committed.text(0.5, 0.5, f"no committed runs of\n{demo.committed_env}", ha="center")
+    for ax in (ax_base, ax_action, ax_committed):
+        ax.set_xlabel("env steps [k]", fontsize=8)
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"live: {demo.env_id}, action penalty at w_c = 1, TD3 vs RC-TD3", fontsize=10)
     fig.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out)
-    plt.close(fig)
+    fig.savefig(out, dpi=100)
 
 
-def main(demo: DemoArgs) -> dict:
-    """Run the demo; returns the run's summary."""
-    name = f"demo__{demo.env_id.replace('/', '_')}__{demo.seed}__{int(time.time())}"
-    args = rc_td3.Args(
-        env_id=demo.env_id,
-        w_c=demo.w_c,
-        total_timesteps=demo.total_timesteps,
-        learning_starts=demo.learning_starts,
-        switch_threshold=demo.switch_threshold,
-        switch_patience=demo.switch_patience,
-        seed=demo.seed,
-        eval_every=0,
-        runs_dir=demo.runs_dir,
-        run_name=name,
-        summary_window=min(50_000, demo.total_timesteps // 4),
-    )
-    summary = rc_td3.main(args)
-    run_dir = Path(demo.runs_dir) / name
-    png = run_dir / "learning_curve.png"
-    plot(run_dir, png, f"RC-TD3 on {demo.env_id} (seed {demo.seed})")
+def main(demo: DemoArgs) -> dict[str, Path]:
+    """Run the demo; returns the two live run directories."""
+    runs_dir = Path(demo.runs_dir) / f"demo-{demo.env_id.replace('/', '_')}-{int(time.time())}"
+    dirs = live_runs(demo, runs_dir)
+    print_table(dirs)
+    png = runs_dir / "demo.png"
+    plot(demo, dirs, png)
     if demo.copy_png_to:
-        plot(run_dir, Path(demo.copy_png_to), f"RC-TD3 on {demo.env_id} (seed {demo.seed})")
-
-    last = read_metrics(run_dir, "episode")[-1]
-    switch = summary["switch_step"]
-    print()
-    print(f"run directory: {run_dir}")
-    print(f"curriculum switch step: {switch if switch is not None else 'no switch within the run'}")
-    print(
-        f"per-term returns, mean of the episodes in the last {summary['window']} steps "
-        f"({summary['episodes_in_window']} episodes) and of the last episode:"
-    )
-    rows = [
-        ("return (report w_c)", "return_report"),
-        ("return (train w_c)", "return"),
-        ("base return r_b", "return_base"),
-    ]
-    rows += [(f"term {k[5:]}", k) for k in last if k.startswith("term/")]
-    for label, key in rows:
-        print(f"  {label:<22} {summary[key + '_last']:10.2f} {last[key]:10.2f}")
-    print(f"learning curve: {png}")
-    return summary
+        plot(demo, dirs, Path(demo.copy_png_to))
+    print(f"figure: {png}")
+    return dirs
 
 
 if __name__ == "__main__":
