@@ -1,0 +1,68 @@
+"""Copy finished runs into a results folder for committing: config, metrics and summary only.
+
+    python -m rc_agents.publish runs/ docs/results/runs/
+
+For every run below the source that has a ``summary.json`` (written only when a run finishes), the
+destination gets ``config.json``, ``summary.json`` and ``metrics.jsonl.gz`` (gzip, fixed mtime, so
+re-publishing an unchanged run rewrites identical bytes). Checkpoints, TensorBoard events and logs
+are never copied. A run already published with the same summary is left alone; ``rc_agents.report``
+reads the gzipped metrics as they are.
+"""
+
+from __future__ import annotations
+
+import gzip
+import shutil
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+FILES = ("config.json", "summary.json")
+
+
+@dataclass
+class PublishArgs:
+    """Flags of publish."""
+
+    source: str
+    """folder of run directories (e.g. runs/)."""
+    dest: str
+    """results folder (e.g. docs/results/runs/)."""
+
+
+def publish_run(run_dir: Path, dest_dir: Path) -> bool:
+    """Copy one finished run; False when it is unfinished or already published unchanged."""
+    summary = run_dir / "summary.json"
+    if not summary.exists():
+        return False
+    target = dest_dir / run_dir.name
+    if (target / "summary.json").exists() and (
+        (target / "summary.json").read_bytes() == summary.read_bytes()
+    ):
+        return False
+    target.mkdir(parents=True, exist_ok=True)
+    for name in FILES:
+        shutil.copyfile(run_dir / name, target / name)
+    with open(run_dir / "metrics.jsonl", "rb") as src, open(target / "metrics.jsonl.gz", "wb") as f:
+        with gzip.GzipFile(filename="metrics.jsonl", mode="wb", fileobj=f, mtime=0) as out:
+            shutil.copyfileobj(src, out)
+    return True
+
+
+def main(args: PublishArgs) -> list[Path]:
+    """Publish every finished run under ``args.source``; returns the runs copied."""
+    source, dest = Path(args.source), Path(args.dest)
+    if not source.is_dir():
+        sys.exit(f"error: {source} is not a directory")
+    copied = []
+    for summary in sorted(source.glob("*/summary.json")):
+        if publish_run(summary.parent, dest):
+            copied.append(dest / summary.parent.name)
+            print(f"published {summary.parent.name}")
+    return copied
+
+
+if __name__ == "__main__":
+    import tyro
+
+    main(tyro.cli(PublishArgs))

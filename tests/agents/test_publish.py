@@ -1,0 +1,44 @@
+"""publish copies finished runs' config, summary and gzipped metrics, and nothing else."""
+
+from __future__ import annotations
+
+import gzip
+
+import pytest
+
+from rc_agents import publish
+
+
+def make_run(root, name, finished=True):
+    d = root / name
+    d.mkdir(parents=True)
+    (d / "config.json").write_text('{"algo": "rc_td3"}')
+    (d / "metrics.jsonl").write_text('{"kind": "episode", "step": 1}\n')
+    (d / "checkpoint.pt").write_bytes(b"\0" * 100)
+    (d / "events.out.tfevents.1").write_bytes(b"tb")
+    if finished:
+        (d / "summary.json").write_text('{"return_report_last": 1.0}')
+    return d
+
+
+def test_publishes_finished_runs_only_and_without_checkpoints(tmp_path):
+    src, dest = tmp_path / "runs", tmp_path / "results"
+    make_run(src, "done")
+    make_run(src, "running", finished=False)
+    copied = publish.main(publish.PublishArgs(str(src), str(dest)))
+    assert copied == [dest / "done"]
+    assert sorted(p.name for p in (dest / "done").iterdir()) == [
+        "config.json", "metrics.jsonl.gz", "summary.json",
+    ]  # fmt: skip
+    with gzip.open(dest / "done" / "metrics.jsonl.gz", "rt") as f:
+        assert f.read() == '{"kind": "episode", "step": 1}\n'
+    first = (dest / "done" / "metrics.jsonl.gz").read_bytes()
+    assert publish.main(publish.PublishArgs(str(src), str(dest))) == []  # unchanged: skipped
+    (dest / "done" / "summary.json").write_text("{}")
+    assert publish.main(publish.PublishArgs(str(src), str(dest))) == [dest / "done"]
+    assert (dest / "done" / "metrics.jsonl.gz").read_bytes() == first  # same bytes again
+
+
+def test_missing_source_fails_clearly(tmp_path):
+    with pytest.raises(SystemExit, match="not a directory"):
+        publish.main(publish.PublishArgs(str(tmp_path / "nope"), str(tmp_path / "out")))
