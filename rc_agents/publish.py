@@ -43,9 +43,12 @@ def publish_run(run_dir: Path, dest_dir: Path) -> bool:
     target.mkdir(parents=True, exist_ok=True)
     for name in FILES:
         shutil.copyfile(run_dir / name, target / name)
-    with open(run_dir / "metrics.jsonl", "rb") as src, open(target / "metrics.jsonl.gz", "wb") as f:
-        with gzip.GzipFile(filename="metrics.jsonl", mode="wb", fileobj=f, mtime=0) as out:
-            shutil.copyfileobj(src, out)
+    with (
+        open(run_dir / "metrics.jsonl", "rb") as src,
+        open(target / "metrics.jsonl.gz", "wb") as f,
+        gzip.GzipFile(filename="metrics.jsonl", mode="wb", fileobj=f, mtime=0) as out,
+    ):
+        shutil.copyfileobj(src, out)
     return True
 
 
