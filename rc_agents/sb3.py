@@ -1,0 +1,599 @@
+"""The reward curriculum as Stable-Baselines3 pieces: RC-TD3 / RC-SAC from SB3's own algorithms.
+
+- :class:`SB3TermReplayBuffer`: an SB3 ``ReplayBuffer`` that also stores every transition's
+  reward-term vector and returns ``rewards = terms @ weights`` at sample time, with the weights
+  current then (``set_weights``), so a phase change re-labels every stored sample.
+- :class:`RewardCurriculumCallback`: an SB3 ``BaseCallback`` that runs
+  :class:`rc_agents.curriculum.RewardCurriculum` (auto / static / off switch, reset ablations) on
+  the algorithm's fit loss, switches the buffer from ``spec.base_weights()`` to
+  ``spec.weights()`` and logs phase, fit loss, switch step and per-term episode returns.
+- :func:`rc_td3` / :func:`rc_sac`: an SB3 ``TD3`` / ``SAC`` wired to both, with the paper's
+  defaults where SB3's differ.
+
+::
+
+    model, callback = rc_td3("rc_envs/cartpole-swingup-v0")
+    model.learn(500_000, callback=callback)
+
+See ``docs/sb3.md`` for the defaults, the fit loss of each algorithm and the pitfalls
+(VecNormalize, n-step returns, ``load_replay_buffer``, Monitor).
+"""
+
+from __future__ import annotations
+
+import math
+from operator import attrgetter
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3 import SAC, TD3
+from stable_baselines3.common.buffers import ReplayBuffer
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.noise import NormalActionNoise
+from stable_baselines3.common.type_aliases import ReplayBufferSamples
+from stable_baselines3.common.vec_env import VecEnv, VecNormalize
+
+from rc_agents import rc_sac as _rc_sac
+from rc_agents import rc_td3 as _rc_td3
+from rc_agents.curriculum import MODES, RESETS, RewardCurriculum
+from rc_agents.envs import reward_family
+from rc_envs import RewardSpec, reward_spec_of
+
+__all__ = [
+    "RewardCurriculumCallback",
+    "SB3TermReplayBuffer",
+    "rc_sac",
+    "rc_td3",
+    "vec_reward_spec",
+]
+
+
+def _family(spec: RewardSpec, env: gym.Env | VecEnv) -> str | None:
+    """``spec.family``, else the deprecated ``metadata["reward_family"]`` (as ``reward_family``)."""
+    if spec.family is not None:
+        return spec.family
+    if isinstance(env, VecEnv):
+        return env.get_attr("metadata", indices=[0])[0].get("reward_family")
+    return reward_family(env)
+
+
+def vec_reward_spec(env: gym.Env | VecEnv) -> RewardSpec:
+    """The RewardSpec of a Gymnasium env or of every sub-env of an SB3 VecEnv (they must agree).
+
+    Raises ``TypeError`` when the env carries none and ``ValueError`` when sub-envs differ.
+    """
+    if not isinstance(env, VecEnv):
+        return reward_spec_of(env)
+    try:
+        specs = env.get_attr("reward_spec")
+    except AttributeError:
+        specs = [None]
+    if not all(isinstance(spec, RewardSpec) for spec in specs):
+        raise TypeError(
+            f"{env} has no RewardSpec: use rc_envs IDs or wrap each env in rc_envs.DecomposedReward"
+        )
+    if any(spec != specs[0] for spec in specs[1:]):
+        raise ValueError(f"the sub-envs of {env} have different RewardSpecs: {specs}")
+    return specs[0]
+
+
+class SB3TermReplayBuffer(ReplayBuffer):
+    """SB3's ``ReplayBuffer`` plus each transition's term vector; rewards are re-weighted on sampling.
+
+    Pass it to any SB3 off-policy algorithm (``TD3``, ``DDPG``, ``SAC``)::
+
+        TD3("MlpPolicy", env, replay_buffer_class=SB3TermReplayBuffer,
+            replay_buffer_kwargs={"reward_spec": vec_reward_spec(env)})
+
+    ``add`` stores ``infos[i]["reward_terms"]`` of every sub-env in ``terms`` (float32,
+    ``reward_spec.terms`` order; SB3's VecEnvs pass the *final* step's info on auto-reset, so a
+    transition into a terminal observation keeps its own terms). ``sample`` returns
+    ``rewards = sum_k weights[k] * terms[k]``, accumulated in spec order in float32, with the
+    weights current at sampling time: ``spec.weights()`` (the env's own reward) until
+    ``set_weights`` changes them. SB3's ``rewards`` array still records the reward the env
+    returned, for reference only. Everything else (observations, ``next_observations``, dones,
+    ``handle_timeout_termination``, VecNormalize's observation normalisation, ``n_envs``) is SB3's.
+
+    Refused: ``optimize_memory_usage=True`` (SB3 drops the final observation of truncated episodes
+    with it), Dict observation spaces, and sampling with a ``VecNormalize`` that normalises rewards
+    (its statistics describe the env's reward, not the re-weighted one).
+    """
+
+    terms: np.ndarray
+
+    def __init__(
+        self,
+        buffer_size: int,
+        observation_space: spaces.Space,
+        action_space: spaces.Space,
+        device: th.device | str = "auto",
+        n_envs: int = 1,
+        optimize_memory_usage: bool = False,
+        handle_timeout_termination: bool = True,
+        reward_spec: RewardSpec | None = None,
+    ):
+        if not isinstance(reward_spec, RewardSpec):
+            raise TypeError(
+                "SB3TermReplayBuffer needs replay_buffer_kwargs={'reward_spec': "
+                f"vec_reward_spec(env)}}, got reward_spec={reward_spec!r}"
+            )
+        if optimize_memory_usage:
+            raise ValueError(
+                "SB3TermReplayBuffer does not support optimize_memory_usage=True: SB3 then loses the "
+                "final observation of truncated episodes; use optimize_memory_usage=False"
+            )
+        if isinstance(observation_space, spaces.Dict):
+            raise TypeError("SB3TermReplayBuffer supports Box observation spaces, not Dict")
+        super().__init__(
+            buffer_size,
+            observation_space,
+            action_space,
+            device=device,
+            n_envs=n_envs,
+            optimize_memory_usage=False,
+            handle_timeout_termination=handle_timeout_termination,
+        )
+        self.reward_spec = reward_spec
+        self.terms = np.zeros((self.buffer_size, self.n_envs, reward_spec.n_terms), np.float32)
+        self._weights = reward_spec.weights().astype(np.float32)
+
+    @property
+    def weights(self) -> np.ndarray:
+        """The float32 term weights rewards are sampled with (a copy)."""
+        return self._weights.copy()
+
+    def set_weights(self, weights: np.ndarray | th.Tensor) -> None:
+        """Sample rewards as ``terms @ weights`` from now on (one weight per term, spec order)."""
+        if isinstance(weights, th.Tensor):
+            weights = weights.detach().cpu().numpy()
+        w = np.asarray(weights, dtype=np.float64)
+        if w.shape != (self.reward_spec.n_terms,) or not np.isfinite(w).all():
+            raise ValueError(
+                f"weights must be {self.reward_spec.n_terms} finite numbers (terms "
+                f"{self.reward_spec.terms}), got {weights!r}"
+            )
+        self._weights = w.astype(np.float32)
+
+    def add(
+        self,
+        obs: np.ndarray,
+        next_obs: np.ndarray,
+        action: np.ndarray,
+        reward: np.ndarray,
+        done: np.ndarray,
+        infos: list[dict[str, Any]],
+    ) -> None:
+        """Store one step of every sub-env, with ``infos[i]["reward_terms"]`` as its terms."""
+        if len(infos) != self.n_envs:
+            raise ValueError(f"expected {self.n_envs} infos (one per sub-env), got {len(infos)}")
+        rows = np.empty((self.n_envs, self.reward_spec.n_terms), dtype=np.float32)
+        for i, info in enumerate(infos):
+            if "reward_terms" not in info:
+                raise KeyError(
+                    f"infos[{i}] has no 'reward_terms' (keys {sorted(info)}): the env must be an "
+                    "rc_envs env or wrapped in rc_envs.DecomposedReward"
+                )
+            rows[i] = self.reward_spec.term_vector(info["reward_terms"])
+        self.terms[self.pos] = rows
+        super().add(obs, next_obs, action, reward, done, infos)
+
+    def weighted_rewards(self, batch_inds: np.ndarray, env_indices: np.ndarray) -> np.ndarray:
+        """float32 rewards of the stored transitions ``(batch_inds, env_indices)`` at the current
+        weights: ``w[0] t[0] + w[1] t[1] + ...`` accumulated left to right in float32."""
+        terms = self.terms[batch_inds, env_indices]
+        rewards = terms[:, 0] * self._weights[0]
+        for k in range(1, self.reward_spec.n_terms):
+            rewards = rewards + terms[:, k] * self._weights[k]
+        return rewards
+
+    def sample(
+        self,
+        batch_size: int,
+        env: VecNormalize | None = None,
+        rng: np.random.Generator | None = None,
+    ) -> ReplayBufferSamples:
+        """``batch_size`` transitions, uniform over stored steps and sub-envs, with replacement.
+
+        Indices come from NumPy's global generator, as in SB3 (seeded by the algorithm's
+        ``seed``), or from ``rng`` when given.
+        """
+        upper = self.size()
+        if upper == 0:
+            raise ValueError("cannot sample from an empty buffer")
+        if rng is None:  # SB3's generator: the legacy global one its set_random_seed seeds
+            batch_inds = np.random.randint(0, upper, size=batch_size)  # noqa: NPY002
+            env_indices = np.random.randint(0, self.n_envs, size=batch_size)  # noqa: NPY002
+        else:
+            batch_inds = rng.integers(0, upper, size=batch_size)
+            env_indices = rng.integers(0, self.n_envs, size=batch_size)
+        return self._get_samples(batch_inds, env=env, env_indices=env_indices)
+
+    def _get_samples(
+        self,
+        batch_inds: np.ndarray,
+        env: VecNormalize | None = None,
+        env_indices: np.ndarray | None = None,
+    ) -> ReplayBufferSamples:
+        if env is not None and getattr(env, "norm_reward", False):
+            raise ValueError(
+                "VecNormalize(norm_reward=True) normalises the env's reward, not the re-weighted "
+                "one SB3TermReplayBuffer samples: use VecNormalize(norm_reward=False)"
+            )
+        if env_indices is None:
+            env_indices = np.random.randint(0, self.n_envs, size=len(batch_inds))  # noqa: NPY002
+        b, e = batch_inds, env_indices
+        data = (
+            self._normalize_obs(self.observations[b, e, :], env),
+            self.actions[b, e, :],
+            self._normalize_obs(self.next_observations[b, e, :], env),
+            # Timeouts are not terminal: bootstrap through them (handle_timeout_termination).
+            (self.dones[b, e] * (1 - self.timeouts[b, e])).reshape(-1, 1),
+            self.weighted_rewards(b, e).reshape(-1, 1),
+        )
+        return ReplayBufferSamples(*tuple(map(self.to_torch, data)))
+
+
+def _algorithm(model: Any) -> str:
+    """ "td3" (TD3 and its subclass DDPG) or "sac"; ``TypeError`` for any other algorithm."""
+    if isinstance(model, TD3):
+        return "td3"
+    if isinstance(model, SAC):
+        return "sac"
+    raise TypeError(f"RewardCurriculumCallback supports SB3's TD3, DDPG and SAC, not {model!r}")
+
+
+_DEFAULTS = {"td3": _rc_td3.DEFAULTS, "sac": _rc_sac.DEFAULTS}
+
+
+class RewardCurriculumCallback(BaseCallback):
+    """Runs the two-phase reward curriculum inside ``model.learn`` (Freitag et al., Algorithm 1).
+
+    Every ``steps_per_iter`` env steps (summed over sub-envs) it offers
+    :class:`~rc_agents.curriculum.RewardCurriculum` the fit loss ``J_{pi,Q}`` of the actor updates
+    since the previous check (``None`` while there were none, e.g. during ``learning_starts``):
+
+    - TD3 / DDPG: SB3's own actor loss ``-Q1(s, pi(s))``, read from ``train/actor_loss`` after each
+      ``train`` call and averaged over every actor update (weighted by the updates per call);
+    - SAC: SB3's actor loss includes ``alpha log pi`` and SB3 does not log ``log pi``, so the fit
+      loss is ``-min_i Q_i(s, a~)``, ``a~ ~ pi(.|s)``, computed at the check with the current
+      networks on ``fit_batches * batch_size`` buffer samples (drawn from the callback's own
+      generators: training's random streams are untouched).
+
+    Phase 0 trains on ``spec.base_weights()``, phase 1 on ``spec.weights()``; on the switch the
+    model's buffer gets the new weights and ``reset_on_switch`` applies the ablations:
+    ``weights`` re-initialises the policy (actor, critics, targets, as SB3 builds a new one), clears
+    every optimizer's state and resets SAC's learned entropy coefficient to its initial value;
+    ``buffer`` empties the replay buffer. ``threshold`` (Gamma) defaults to the paper's value for
+    the env family (``RewardSpec.family``) and algorithm, if it has one.
+
+    Logged with SB3's logger: ``curriculum/phase``, ``curriculum/fit_loss``, ``curriculum/below``,
+    ``curriculum/switch_step`` and, averaged over the episodes that ended since the last dump,
+    ``episode/return`` (at the env's ``w_c``), ``episode/return_report`` (at
+    ``spec.report_w_c``), ``episode/return_base``, ``episode/length`` and ``episode/term/<name>``.
+
+    The weights are re-applied to ``model.replay_buffer`` at the start of every ``learn`` call, so
+    a buffer restored with ``model.load_replay_buffer`` trains with the curriculum's phase.
+    ``state_dict`` / ``load_state_dict`` carry the phase across processes.
+    """
+
+    def __init__(
+        self,
+        mode: str = "auto",
+        threshold: float | None = None,
+        patience: int = 20,
+        switch_step: int | None = None,
+        reset_on_switch: str = "none",
+        steps_per_iter: int = 1000,
+        fit_batches: int = 8,
+        verbose: int = 0,
+    ):
+        super().__init__(verbose)
+        if mode not in MODES:
+            raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+        if reset_on_switch not in RESETS:
+            raise ValueError(f"reset_on_switch must be one of {RESETS}, got {reset_on_switch!r}")
+        if mode == "off" and reset_on_switch != "none":
+            raise ValueError("reset_on_switch needs a curriculum that switches (auto or static)")
+        if mode == "static" and (switch_step is None or switch_step < 0):
+            raise ValueError(f"mode 'static' needs a switch_step >= 0, got {switch_step!r}")
+        for name, value in (("steps_per_iter", steps_per_iter), ("fit_batches", fit_batches)):
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"{name} must be a positive integer, got {value!r}")
+        self.mode, self.threshold, self.patience = mode, threshold, patience
+        self.switch_step, self.reset_on_switch = switch_step, reset_on_switch
+        self.steps_per_iter, self.fit_batches = steps_per_iter, fit_batches
+        self.curriculum: RewardCurriculum | None = None
+        self.spec: RewardSpec | None = None
+        self._algo = ""
+        self._pending_state: dict | None = None
+        self._sums = np.zeros((0, 0))  # per sub-env term sums of the running episodes
+
+    # ------------------------------------------------------------------ setup
+    def _term_buffer(self) -> SB3TermReplayBuffer:
+        buffer = self.model.replay_buffer
+        if not isinstance(buffer, SB3TermReplayBuffer):
+            raise TypeError(
+                f"the model's replay buffer is a {type(buffer).__name__}: pass "
+                "replay_buffer_class=SB3TermReplayBuffer, replay_buffer_kwargs={'reward_spec': "
+                "vec_reward_spec(env)} (or build the model with rc_td3 / rc_sac)"
+            )
+        return buffer
+
+    def _init_callback(self) -> None:
+        self._algo = _algorithm(self.model)
+        if getattr(self.model, "n_steps", 1) > 1:
+            raise ValueError(
+                f"n_steps={self.model.n_steps}: SB3TermReplayBuffer computes 1-step rewards only"
+            )
+        spec = self._term_buffer().reward_spec
+        if self.curriculum is None:
+            threshold = self.threshold
+            if self.mode == "auto" and threshold is None:
+                family = _family(spec, self.training_env)
+                threshold = _DEFAULTS[self._algo]["switch_threshold"].get(family)
+                if threshold is None:
+                    raise ValueError(
+                        f"no default switch threshold for env family {family!r} and "
+                        f"{self._algo.upper()}: pass threshold="
+                    )
+            self.curriculum = RewardCurriculum(
+                spec,
+                mode=self.mode,
+                threshold=threshold,
+                patience=self.patience,
+                switch_step=self.switch_step,
+                reset_on_switch=self.reset_on_switch,
+            )
+            self.spec = spec
+            self._w_train = spec.weights()
+            self._w_report = spec.weights(spec.report_w_c)
+            self._w_base = spec.base_weights()
+            self._rng = np.random.default_rng(self.model.seed)
+            if self._pending_state is not None:
+                self.curriculum.load_state_dict(self._pending_state)
+                self._pending_state = None
+        elif spec.terms != self.spec.terms:
+            raise ValueError(
+                f"the model's buffer has terms {spec.terms}, this curriculum {self.spec.terms}"
+            )
+
+    def _on_training_start(self) -> None:
+        vec_normalize = self.model.get_vec_normalize_env()
+        if vec_normalize is not None and vec_normalize.norm_reward:
+            raise ValueError(
+                "VecNormalize(norm_reward=True) normalises the env's reward, not the curriculum's "
+                "re-weighted one: use VecNormalize(norm_reward=False)"
+            )
+        self._term_buffer().set_weights(self.curriculum.weights())
+        n_envs = self.training_env.num_envs
+        if self.locals.get("reset_num_timesteps", True) or self._sums.shape[0] != n_envs:
+            self._sums = np.zeros((n_envs, self.spec.n_terms))
+            self._lengths = np.zeros(n_envs, dtype=np.int64)
+        self._next_check = (
+            self.model.num_timesteps // self.steps_per_iter + 1
+        ) * self.steps_per_iter
+        self._updates_seen = self.model._n_updates
+        self._fit_sum, self._fit_n = 0.0, 0
+        self._record()
+
+    # ------------------------------------------------------------------ fit loss
+    def _on_rollout_start(self) -> None:
+        # SB3 calls this right after each train() call: account that call's TD3 actor updates.
+        n = self.model._n_updates
+        if self._algo == "td3" and n > self._updates_seen:
+            delay = self.model.policy_delay
+            actor_updates = n // delay - self._updates_seen // delay
+            loss = self.logger.name_to_value.get("train/actor_loss")
+            if actor_updates > 0 and loss is not None:
+                self._fit_sum += float(loss) * actor_updates
+                self._fit_n += actor_updates
+        elif self._algo == "sac" and n > self._updates_seen:
+            self._fit_n += n - self._updates_seen
+        self._updates_seen = n
+
+    def _fit_loss(self) -> float | None:
+        """J_{pi,Q} of the actor updates since the last check, or None if there were none."""
+        if self._fit_n == 0:
+            return None
+        fit = self._fit_sum / self._fit_n if self._algo == "td3" else self._sac_fit_loss()
+        self._fit_sum, self._fit_n = 0.0, 0
+        return fit
+
+    def _sac_fit_loss(self) -> float:
+        """``-min_i Q_i(s, a~)`` over ``fit_batches * batch_size`` buffer states, a~ ~ pi(.|s)."""
+        model = self.model
+        n = self.fit_batches * model.batch_size
+        device = model.device
+        forked = [device] if device.type == "cuda" else []
+        with th.no_grad(), th.random.fork_rng(devices=forked):
+            data = model.replay_buffer.sample(n, env=model._vec_normalize_env, rng=self._rng)
+            actions, _ = model.actor.action_log_prob(data.observations)
+            q = th.cat(model.critic(data.observations, actions), dim=1)
+            return -q.min(dim=1).values.mean().item()
+
+    # ------------------------------------------------------------------ per step
+    def _on_step(self) -> bool:
+        infos, dones = self.locals["infos"], self.locals["dones"]
+        for i, info in enumerate(infos):
+            self._sums[i] += self.spec.term_vector(info["reward_terms"])
+            self._lengths[i] += 1
+            if dones[i]:
+                self._log_episode(i)
+        if self.num_timesteps >= self._next_check:
+            while self._next_check <= self.num_timesteps:
+                self._next_check += self.steps_per_iter
+            self._check()
+        self._record()
+        return True
+
+    def _log_episode(self, i: int) -> None:
+        sums, record = self._sums[i], self.logger.record_mean
+        record("episode/return", float(sums @ self._w_train))
+        record("episode/return_report", float(sums @ self._w_report))
+        record("episode/return_base", float(sums @ self._w_base))
+        record("episode/length", float(self._lengths[i]))
+        for name, value in zip(self.spec.terms, sums, strict=True):
+            record(f"episode/term/{name}", float(value))
+        self._sums[i] = 0.0
+        self._lengths[i] = 0
+
+    def _check(self) -> None:
+        curriculum = self.curriculum
+        if not curriculum.observe(self.num_timesteps, self._fit_loss()):
+            return
+        self._term_buffer().set_weights(curriculum.weights())
+        if curriculum.reset_on_switch == "weights":
+            self._reset_weights()
+        elif curriculum.reset_on_switch == "buffer":
+            self.model.replay_buffer.reset()
+        if self.verbose >= 1:
+            print(
+                f"reward curriculum: phase 1 (full reward) from step {self.num_timesteps}, "
+                f"reset_on_switch={curriculum.reset_on_switch}"
+            )
+
+    def _reset_weights(self) -> None:
+        """Fresh policy parameters (as SB3 initialises them), optimizer states and SAC alpha."""
+        model = self.model
+        fresh = model.policy_class(
+            model.observation_space, model.action_space, model.lr_schedule, **model.policy_kwargs
+        ).to(model.device)
+        model.policy.load_state_dict(fresh.state_dict())
+        for name in model._get_torch_save_params()[0]:
+            optimizer = attrgetter(name)(model)
+            if isinstance(optimizer, th.optim.Optimizer):
+                optimizer.state.clear()
+        if self._algo == "sac" and model.ent_coef_optimizer is not None:
+            init = float(model.ent_coef.split("_")[1]) if "_" in model.ent_coef else 1.0
+            with th.no_grad():
+                model.log_ent_coef.fill_(math.log(init))
+
+    def _record(self) -> None:
+        c, record = self.curriculum, self.logger.record
+        record("curriculum/phase", c.phase)
+        if c.last_fit_loss is not None:
+            record("curriculum/fit_loss", c.last_fit_loss)
+        if c.mode == "auto":
+            record("curriculum/below", c.below)
+        if c.switch_step is not None:
+            record("curriculum/switch_step", c.switch_step)
+
+    # ------------------------------------------------------------------ persistence
+    def state_dict(self) -> dict:
+        """The curriculum's state (phase, consecutive checks below Gamma, switch step)."""
+        if self.curriculum is None:
+            return dict(self._pending_state or {})
+        return self.curriculum.state_dict()
+
+    def load_state_dict(self, state: dict) -> None:
+        """Restore ``state_dict()``, e.g. next to ``TD3.load`` to continue a saved run's phase."""
+        if self.curriculum is None:
+            self._pending_state = dict(state)
+        else:
+            self.curriculum.load_state_dict(state)
+
+
+def _make(
+    algo: str,
+    env: str | gym.Env | VecEnv,
+    curriculum: str,
+    threshold: float | None,
+    patience: int,
+    switch_step: int | None,
+    reset_on_switch: str,
+    steps_per_iter: int,
+    policy: str | type,
+    sb3_kwargs: dict[str, Any],
+) -> tuple[Any, RewardCurriculumCallback]:
+    if isinstance(env, str):
+        env = gym.make(env)
+    spec = vec_reward_spec(env)
+    family = _family(spec, env)
+    if "replay_buffer_class" in sb3_kwargs:
+        raise ValueError("rc_td3 / rc_sac use SB3TermReplayBuffer; do not pass replay_buffer_class")
+    n_envs = env.num_envs if isinstance(env, VecEnv) else 1
+    if steps_per_iter % n_envs:
+        raise ValueError(f"steps_per_iter={steps_per_iter} must be a multiple of n_envs={n_envs}")
+    kwargs: dict[str, Any] = {
+        "learning_rate": 3e-4,
+        "batch_size": 128,
+        "learning_starts": 10_000,
+        "gamma": _DEFAULTS[algo]["gamma"].get(family, _DEFAULTS[algo]["gamma"][None]),
+        # Algorithm 1: collect steps_per_iter env steps, then as many gradient steps.
+        "train_freq": (steps_per_iter // n_envs, "step"),
+        "gradient_steps": -1,
+    }
+    if algo == "td3":
+        action_dim = int(np.prod(env.action_space.shape))
+        kwargs["action_noise"] = NormalActionNoise(np.zeros(action_dim), np.full(action_dim, 0.1))
+    kwargs.update(sb3_kwargs)
+    kwargs["policy_kwargs"] = {"net_arch": [256, 256], **(sb3_kwargs.get("policy_kwargs") or {})}
+    kwargs["replay_buffer_class"] = SB3TermReplayBuffer
+    kwargs["replay_buffer_kwargs"] = {
+        **(sb3_kwargs.get("replay_buffer_kwargs") or {}),
+        "reward_spec": spec,
+    }
+    model = (TD3 if algo == "td3" else SAC)(policy, env, **kwargs)
+    callback = RewardCurriculumCallback(
+        curriculum,
+        threshold=threshold,
+        patience=patience,
+        switch_step=switch_step,
+        reset_on_switch=reset_on_switch,
+        steps_per_iter=steps_per_iter,
+    )
+    return model, callback
+
+
+def rc_td3(
+    env: str | gym.Env | VecEnv,
+    curriculum: str = "auto",
+    *,
+    threshold: float | None = None,
+    patience: int = 20,
+    switch_step: int | None = None,
+    reset_on_switch: str = "none",
+    steps_per_iter: int = 1000,
+    policy: str | type = "MlpPolicy",
+    **sb3_kwargs: Any,
+) -> tuple[TD3, RewardCurriculumCallback]:
+    """SB3 ``TD3`` with :class:`SB3TermReplayBuffer`, and its :class:`RewardCurriculumCallback`.
+
+    ``env``: an ID (made with ``gym.make``), a Gymnasium env or an SB3 VecEnv with a RewardSpec.
+    The paper's defaults replace SB3's: learning rate 3e-4 (SB3 1e-3), batch 128 (256), 2x256
+    networks (400x300), Gaussian exploration noise 0.1 (none), learning_starts 10_000 (100),
+    gamma 0.999 on the "dmc" family (0.99), and ``steps_per_iter`` env steps then as many
+    gradient steps (SB3: 1 and 1). ``sb3_kwargs`` go to ``TD3`` and win over these.
+    """
+    return _make(
+        "td3", env, curriculum, threshold, patience, switch_step, reset_on_switch,
+        steps_per_iter, policy, sb3_kwargs,
+    )  # fmt: skip
+
+
+def rc_sac(
+    env: str | gym.Env | VecEnv,
+    curriculum: str = "auto",
+    *,
+    threshold: float | None = None,
+    patience: int = 20,
+    switch_step: int | None = None,
+    reset_on_switch: str = "none",
+    steps_per_iter: int = 1000,
+    policy: str | type = "MlpPolicy",
+    **sb3_kwargs: Any,
+) -> tuple[SAC, RewardCurriculumCallback]:
+    """SB3 ``SAC`` with :class:`SB3TermReplayBuffer`, and its :class:`RewardCurriculumCallback`.
+
+    As :func:`rc_td3`; the paper's defaults that differ from SB3's: batch 128 (256),
+    learning_starts 10_000 (100), ``steps_per_iter`` env steps then as many gradient steps (1 and
+    1). SB3's learning rate, 2x256 networks, gamma 0.99 and entropy tuning from alpha 1.0 are the
+    paper's; its alpha floor (1e-4) has no SB3 counterpart.
+    """
+    return _make(
+        "sac", env, curriculum, threshold, patience, switch_step, reset_on_switch,
+        steps_per_iter, policy, sb3_kwargs,
+    )  # fmt: skip
