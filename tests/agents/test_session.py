@@ -231,6 +231,12 @@ def test_robot_family_anneals_td3_exploration_noise(tmp_path):
         ({"curriculum": "off", "reset_on_switch": "weights"}, ConfigError, "--reset-on-switch"),
         ({"w_c": -1.0}, ConfigError, "--w-c"),
         ({"policy_delay": 0}, ConfigError, "--policy-delay"),
+        ({"hidden": ()}, ConfigError, "--hidden"),
+        ({"hidden": (64, 0)}, ConfigError, "--hidden"),
+        ({"env_kwargs": ("base_terms",)}, ConfigError, "KEY=VALUE"),
+        ({"env_kwargs": ("w_c=2",)}, ConfigError, "--w-c"),
+        ({"env_kwargs": ("max_steps=5", "max_steps=6")}, ConfigError, "twice"),
+        ({"env_kwargs": ("no_such_kwarg=1",)}, EnvError, "no_such_kwarg"),
     ],
 )
 def test_bad_flags_fail_before_any_work(kw, error, match, tmp_path):
@@ -278,3 +284,35 @@ def test_run_directory_contents_and_summary(tmp_path):
     assert {"phase", "fit_loss", "below", "switch_step", "critic_loss", "alpha", "sps"} <= set(
         iterations[-1]
     )
+
+
+def test_hidden_sizes_env_kwargs_and_device_reach_the_run(tmp_path):
+    args = tiny(
+        rc_sac, tmp_path, env_id=REACH, run_name="flags", hidden=(32, 16), switch_threshold=-1.0,
+        env_kwargs=("max_steps=25",), total_timesteps=300, device="auto",
+    )  # fmt: skip
+    rc_sac.main(args)
+    config = json.loads((tmp_path / "flags" / "config.json").read_text())
+    assert config["hidden"] == [32, 16] and config["env_kwargs"] == {"max_steps": 25}
+    assert config["device"] == ("cuda" if torch.cuda.is_available() else "cpu")  # auto, resolved
+    assert {e["length"] for e in read_metrics(tmp_path / "flags", "episode")} <= set(range(1, 26))
+    state = torch.load(tmp_path / "flags" / "checkpoint.pt", weights_only=True)
+    assert state["format"] == 2
+    assert state["agent"]["actor"]["net.0.weight"].shape == (32, 2)
+    assert state["agent"]["critic"]["weights.1"].shape == (2, 32, 16)
+
+
+@pytest.mark.skipif(torch.cuda.is_available(), reason="checks the error without CUDA")
+def test_device_cuda_without_cuda_fails_clearly(tmp_path):
+    with pytest.raises(ConfigError, match="no CUDA device"):
+        rc_td3.main(tiny(rc_td3, tmp_path, run_name="gpu", device="cuda"))
+    assert not (tmp_path / "gpu").exists()
+
+
+def test_old_checkpoint_format_is_refused(tmp_path):
+    rc_td3.main(tiny(rc_td3, tmp_path, run_name="old", total_timesteps=300))
+    path = tmp_path / "old" / "checkpoint.pt"
+    state = torch.load(path, weights_only=True)
+    torch.save({**state, "format": 1}, path)
+    with pytest.raises(ConfigError, match="format 1"):
+        rc_td3.main(rc_td3.Args(resume=str(tmp_path / "old")))
