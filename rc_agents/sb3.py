@@ -309,7 +309,10 @@ class RewardCurriculumCallback(BaseCallback):
         self.spec: RewardSpec | None = None
         self._algo = ""
         self._pending_state: dict | None = None
-        self._sums = np.zeros((0, 0))  # per sub-env term sums of the running episodes
+        self._sums = np.zeros((0, 0))  # per sub-env term sums and lengths of running episodes
+        self._lengths = np.zeros(0, dtype=np.int64)
+        self._updates_seen = 0  # the model's gradient steps accounted for
+        self._fit_sum, self._fit_n = 0.0, 0  # actor losses since the last check
 
     # ------------------------------------------------------------------ setup
     def _term_buffer(self) -> SB3TermReplayBuffer:
@@ -376,12 +379,18 @@ class RewardCurriculumCallback(BaseCallback):
             self.model.num_timesteps // self.steps_per_iter + 1
         ) * self.steps_per_iter
         self._updates_seen = self.model._n_updates
-        self._fit_sum, self._fit_n = 0.0, 0
         self._record()
 
     # ------------------------------------------------------------------ fit loss
     def _on_rollout_start(self) -> None:
-        # SB3 calls this right after each train() call: account that call's TD3 actor updates.
+        self._account_updates()
+
+    def _on_training_end(self) -> None:
+        self._account_updates()
+
+    def _account_updates(self) -> None:
+        """Account the actor updates of the train() call just made (SB3 calls train() only between
+        rollouts and before ``on_training_end``, and each call records ``train/actor_loss``)."""
         n = self.model._n_updates
         if self._algo == "td3" and n > self._updates_seen:
             delay = self.model.policy_delay

@@ -252,7 +252,9 @@ def test_auto_switch_offers_sb3s_own_td3_actor_loss():
         return observe(step, fit_loss)
 
     callback.curriculum.observe = spy
-    model.learn(300, callback=callback, reset_num_timesteps=False)  # to step 400
+    # In two learn() calls: the train() call ending the first one counts for the next check.
+    model.learn(100, callback=callback, reset_num_timesteps=False)  # to step 200
+    model.learn(200, callback=callback, reset_num_timesteps=False)  # to step 400
     # ... and compare with what each check offered: the mean of the previous iteration's.
     assert [step for step, _ in offered] == [200, 300, 400]
     assert offered[0][1] is None  # step 200: training begins after this rollout
