@@ -339,30 +339,33 @@ def test_two_envs_keep_the_final_steps_terms_on_auto_reset():
     np.testing.assert_allclose(buffer.rewards[:150], buffer.terms[:150] @ spec.weights(), 0, 1e-5)
 
 
-def test_load_replay_buffer_keeps_the_weights_and_learn_reapplies_the_phase(tmp_path):
+def test_save_load_and_load_replay_buffer_keep_weights_and_learn_reapplies_the_phase(tmp_path):
     spec = rc_envs.reward_spec_of(gym.make(REACH))
     model, callback = rc_td3(
         gym.make(REACH), "static", switch_step=200, steps_per_iter=100, **SMALL
     )
     model.learn(300, callback=callback)
+    model.save(tmp_path / "model.zip")
     model.save_replay_buffer(tmp_path / "buffer.pkl")
 
-    fresh, fresh_callback = rc_td3(
-        gym.make(REACH), "auto", threshold=-1e9, steps_per_iter=100, **SMALL
-    )
+    fresh = TD3.load(tmp_path / "model.zip", env=gym.make(REACH))
+    assert isinstance(fresh.replay_buffer, SB3TermReplayBuffer)  # rebuilt from the saved kwargs
+    assert fresh.replay_buffer.reward_spec == spec and fresh.replay_buffer.size() == 0
     fresh.load_replay_buffer(tmp_path / "buffer.pkl")
     loaded = fresh.replay_buffer
-    assert isinstance(loaded, SB3TermReplayBuffer) and loaded is not model.replay_buffer
-    np.testing.assert_array_equal(loaded.weights, spec.weights().astype(np.float32))
+    assert loaded is not model.replay_buffer and loaded.size() == 300
+    np.testing.assert_array_equal(loaded.weights, spec.weights().astype(np.float32))  # pickled
     np.testing.assert_array_equal(loaded.terms, model.replay_buffer.terms)
-    assert loaded.reward_spec == spec
-    fresh.learn(10, callback=fresh_callback)  # phase 0: the base weights, on the loaded buffer
+    # A new curriculum in phase 0: learn() puts the base weights on the loaded buffer.
+    new = RewardCurriculumCallback("auto", threshold=-1e9, steps_per_iter=100)
+    fresh.learn(100, callback=new, reset_num_timesteps=False)
+    assert fresh.replay_buffer is loaded
     np.testing.assert_array_equal(loaded.weights, spec.base_weights().astype(np.float32))
 
     # The phase itself travels with the callback's state_dict.
     resumed = RewardCurriculumCallback("static", switch_step=200, steps_per_iter=100)
     resumed.load_state_dict(callback.state_dict())
-    fresh.learn(10, callback=resumed)
+    fresh.learn(100, callback=resumed, reset_num_timesteps=False)
     assert resumed.curriculum.phase == 1 and resumed.curriculum.switch_step == 200
     np.testing.assert_array_equal(loaded.weights, spec.weights().astype(np.float32))
 
