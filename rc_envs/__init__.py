@@ -26,6 +26,7 @@ if (
 import gymnasium as gym
 
 from rc_envs.dmc import DMC_IDS, register_dmc_envs
+from rc_envs.highway import register_highway_envs
 from rc_envs.interop import ConstraintCost, VectorReward
 from rc_envs.pusht import register_pusht_envs
 from rc_envs.robot import register_robot_envs
@@ -63,3 +64,4 @@ def reward_spec_of(env: gym.Env) -> RewardSpec:
 register_dmc_envs()
 register_robot_envs()
 register_pusht_envs()
+register_highway_envs()
