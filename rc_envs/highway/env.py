@@ -18,23 +18,9 @@ from gymnasium import spaces
 from rc_envs.actions import clip_unit_action
 from rc_envs.highway import rewards
 from rc_envs.highway.config import merge_config
+from rc_envs.highway.observation import observation_bounds
+from rc_envs.highway.sim import AbstractEnv, Vehicle
 from rc_envs.spec import RewardSpec, check_weight
-
-try:
-    import highway_env
-    from highway_env.envs.common.abstract import AbstractEnv
-    from highway_env.vehicle.kinematics import Vehicle
-except ImportError as e:  # an optional dependency
-    raise ImportError(
-        "the rc_envs highway family needs highway-env>=1.12: "
-        "pip install 'reward-curriculum[highway]'"
-    ) from e
-
-MIN_HIGHWAY_ENV = (1, 12)
-if tuple(int(p) for p in highway_env.__version__.split(".")[:2]) < MIN_HIGHWAY_ENV:
-    raise ImportError(
-        f"the rc_envs highway family needs highway-env>=1.12, found {highway_env.__version__}"
-    )
 
 
 class DrivingEnv(gym.Env):
@@ -84,11 +70,9 @@ class DrivingEnv(gym.Env):
         self.action_space = spaces.Box(
             -1.0, 1.0, shape=self.sim.action_space.shape, dtype=np.float32
         )
-        sim_obs = self.sim.observation_space
+        low, high = observation_bounds(self.sim.observation_type, self.sim.observation_space)
         self.observation_space = spaces.Box(
-            sim_obs.low.reshape(-1).astype(np.float32),
-            sim_obs.high.reshape(-1).astype(np.float32),
-            dtype=np.float32,
+            low.reshape(-1).astype(np.float32), high.reshape(-1).astype(np.float32)
         )
         self._start()
 

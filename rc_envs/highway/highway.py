@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-from highway_env.envs.highway_env import HighwayEnvFast
-from highway_env.vehicle.kinematics import Vehicle
-
 from rc_envs.highway import rewards
 from rc_envs.highway.env import DrivingEnv
+from rc_envs.highway.sim import HighwayEnvFast, Vehicle
 from rc_envs.spec import RewardSpec
 
 V_REF = 30.0  # m/s: the road's speed limit, the top of highway-env's reward_speed_range
@@ -35,11 +33,12 @@ class HighwayEnv(DrivingEnv):
     | 1     | steering angle | -1  | 1   | x pi/4 rad       |
 
     ## Observation Space
-    ``Box(-inf, inf, (25,), float32)``: highway-env's ``Kinematics`` observation, 5 vehicles x 5
+    ``Box(low, high, (25,), float32)``: highway-env's ``Kinematics`` observation, 5 vehicles x 5
     features, flattened row by row (index ``5 i + j`` is feature j of vehicle i). Row 0 is the ego
     vehicle (absolute x, y), rows 1-4 the nearest vehicles ahead (or up to 10 m behind), sorted by
-    distance, relative to the ego; missing vehicles are rows of zeros. Features are normalised
-    and clipped to [-1, 1], so every value lies in [-1, 1]:
+    distance, relative to the ego; missing vehicles are rows of zeros. highway-env normalises and
+    clips the features to [-1, 1] (presence: {0, 1}), and the Box says so (highway-env's own
+    declares (-inf, inf)):
 
     | feature j | content                  | normalised from   |
     |-----------|--------------------------|-------------------|
@@ -49,7 +48,8 @@ class HighwayEnv(DrivingEnv):
     | 3         | vx                       | [-80, 80] m/s     |
     | 4         | vy                       | [-80, 80] m/s     |
 
-    ``config={"observation": {...}}`` changes it (any Box observation, flattened the same way).
+    ``config={"observation": {...}}`` changes it (any Box observation, flattened the same way;
+    bounds from ``rc_envs.highway.observation.observation_bounds``).
 
     ## Rewards
     ``r = r_b + w_c r_c`` with ``r_b = progress + collision + offroad`` and

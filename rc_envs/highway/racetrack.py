@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-from highway_env.envs.racetrack_env import ConnectedLaneRacetrackEnv
-from highway_env.vehicle.kinematics import Vehicle
-
 from rc_envs.highway import rewards
 from rc_envs.highway.env import DrivingEnv
+from rc_envs.highway.sim import ConnectedLaneRacetrackEnv, Vehicle
 from rc_envs.spec import RewardSpec
 
 V_REF = 10.0  # m/s: the track's speed limit, the ego's speed
@@ -35,7 +33,7 @@ class RacetrackEnv(DrivingEnv):
     | 0     | steering angle | -1  | 1   | x pi/4 rad |
 
     ## Observation Space
-    ``Box(-inf, inf, (288,), float32)``: highway-env's ``OccupancyGrid`` of 2 layers x 12 x 12
+    ``Box(0, 1, (288,), float32)``: highway-env's ``OccupancyGrid`` of 2 layers x 12 x 12
     cells of 3 m around the ego, aligned with its heading, flattened (index ``144 k + 12 i + j``
     is layer k, cell i along the ego's heading from -18 m, cell j across it from -18 m). Layer 0:
     presence (1 in a cell holding a vehicle, the ego included at i, j = 6, 6), layer 1: on_road
