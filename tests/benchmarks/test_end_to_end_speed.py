@@ -5,8 +5,11 @@ steps, then iterations of 1000 env steps followed by 1000 gradient steps (replay
 128, 2x256 ReLU MLPs, Adam 3e-4, Polyak 0.005, buffer 1e6, one torch thread (``RC_BENCH_THREADS``).
 Ours is ``rc_agents.rc_td3.main`` / ``rc_sac.main`` as a user runs it (metrics.jsonl, TensorBoard,
 the final checkpoint and summary included); SB3's is ``model.learn`` with ``train_freq=1000`` and
-``gradient_steps=1000``. One round = ``STEPS`` env steps; the best of ``ROUNDS`` counts.
-``test_end_to_end_ratios`` asserts RC >= 1.3x SB3 for both algorithms (the agents' speed target).
+``gradient_steps=1000``. Both make the same ``UPDATES`` gradient steps: ours trains after every
+iteration from the one that reaches ``learning_starts`` on, SB3 only once ``num_timesteps`` exceeds
+its ``learning_starts``, so SB3 gets ``WARMUP - 1`` (checked on both sides). One round = ``STEPS``
+env steps; the best of ``ROUNDS`` counts. ``test_end_to_end_ratios`` reports RC / SB3 and asserts
+the agents' speed target, RC >= 1.3x SB3, for both algorithms.
 """
 
 from __future__ import annotations
@@ -23,12 +26,14 @@ import torch
 
 import rc_envs  # noqa: F401  (registers the IDs)
 from rc_agents import rc_sac, rc_td3
+from rc_agents.runlog import read_metrics
 
 pytestmark = pytest.mark.benchmark
 
 ENV = "rc_envs/cheetah-run-v0"
 THREADS = int(os.environ.get("RC_BENCH_THREADS", "1"))
 WARMUP, STEPS, ROUNDS = 1000, 4000, 3
+UPDATES = STEPS - WARMUP + 1000
 best: dict[tuple[str, str], float] = {}
 
 
@@ -46,13 +51,16 @@ def ours(algo: str):
 
     def run():
         with tempfile.TemporaryDirectory() as runs:
+            name = f"bench{next(counter)}"
             module.main(
                 module.Args(
                     env_id=ENV, total_timesteps=STEPS, learning_starts=WARMUP, eval_every=0,
                     checkpoint_every=0, progress=False, runs_dir=runs, torch_threads=THREADS,
-                    run_name=f"bench{next(counter)}",
+                    run_name=name,
                 )
             )  # fmt: skip
+            last = read_metrics(Path(runs) / name, "iteration")[-1]
+            assert last["updates"] == UPDATES, last
 
     return run
 
@@ -65,7 +73,7 @@ def sb3(algo: str):
         env = gym.make(ENV)
         kwargs = dict(
             policy_kwargs={"net_arch": [256, 256]}, learning_rate=3e-4, batch_size=128,
-            buffer_size=1_000_000, tau=0.005, learning_starts=WARMUP, train_freq=(1000, "step"),
+            buffer_size=1_000_000, tau=0.005, learning_starts=WARMUP - 1, train_freq=(1000, "step"),
             gradient_steps=1000, device="cpu", seed=0, verbose=0,
         )  # fmt: skip
         if algo == "td3":
@@ -74,6 +82,7 @@ def sb3(algo: str):
         else:
             model = SAC("MlpPolicy", env, gamma=0.99, ent_coef="auto_1.0", **kwargs)
         model.learn(total_timesteps=STEPS)
+        assert model._n_updates == UPDATES, model._n_updates
         env.close()
 
     return run
