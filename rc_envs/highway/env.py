@@ -92,12 +92,12 @@ class DrivingEnv(gym.Env):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
-        super().reset(seed=seed)
         if options:
             raise ValueError(
                 f"reset options {sorted(options)} are not supported: the highway-env config is "
                 "fixed at construction, gym.make(ID, config={...})"
             )
+        super().reset(seed=seed)
         obs, _ = self.sim.reset(seed=seed)
         self._np_random = self.sim.np_random  # the one generator behind every random draw
         self._start()

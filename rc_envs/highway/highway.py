@@ -43,7 +43,7 @@ class HighwayEnv(DrivingEnv):
     | feature j | content                  | normalised from   |
     |-----------|--------------------------|-------------------|
     | 0         | presence (1, or 0: none) | -                 |
-    | 1         | x (along the road)       | [-200, 200] m     |
+    | 1         | x (along the road; the ego saturates at 200 m) | [-200, 200] m |
     | 2         | y (across, + to the right) | [-12, 12] m     |
     | 3         | vx                       | [-80, 80] m/s     |
     | 4         | vy                       | [-80, 80] m/s     |

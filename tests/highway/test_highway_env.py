@@ -15,8 +15,10 @@ from gymnasium.utils.env_checker import check_env
 
 import rc_envs  # noqa: F401  (registers the IDs)
 from rc_envs.highway import HIGHWAY_IDS, register_highway_envs
-from rc_envs.highway.highway import HighwayEnv
 from rc_envs.spec import RewardSpec
+
+pytest.importorskip("highway_env")
+from rc_envs.highway.highway import HighwayEnv  # noqa: E402  (needs highway-env)
 
 HIGHWAY, RACETRACK = "rc_envs/highway-v0", "rc_envs/racetrack-v0"
 IDS = (HIGHWAY, RACETRACK)

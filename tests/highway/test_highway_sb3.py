@@ -6,6 +6,7 @@ import pytest
 
 import rc_envs  # noqa: F401  (registers the IDs)
 
+pytest.importorskip("highway_env")
 sb3 = pytest.importorskip("stable_baselines3")
 torch = pytest.importorskip("torch")
 
