@@ -39,7 +39,7 @@ from rc_agents import paper_results, scores
 
 IGNORED_KEYS = frozenset(
     {"seed", "run_name", "runs_dir", "resume", "progress", "torch_threads", "device"}
-    | {"eval_every", "eval_episodes", "checkpoint_every"}
+    | {"eval_every", "eval_episodes", "checkpoint_every", "code_version"}
 )
 """config keys that cannot change the training data or are per-run by nature."""
 DERIVED_KEYS = frozenset({"algo", "reward_family", "reward_spec", "obs_dim", "action_dim"})
