@@ -18,7 +18,7 @@ $(VENV)/.installed: pyproject.toml Makefile
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PIP) install -q --upgrade pip
 	$(PIP) install -q $(TORCH_INDEX) "$(TORCH)"
-	$(PIP) install -q -e ".[agents,dev,report]"
+	$(PIP) install -q -e ".[agents,dev,report,slurm]"
 	$(PY) -c "import torch, sys; sys.exit('CUDA torch build installed' if torch.version.cuda else 0)"
 	touch $@
 
