@@ -10,7 +10,7 @@ TORCH_INDEX ?=
 export MUJOCO_GL ?= egl
 export PYOPENGL_PLATFORM ?= egl
 
-.PHONY: venv demo test test-slow bench lint format clean
+.PHONY: venv demo test test-slow bench results lint format clean
 
 venv: $(VENV)/.installed
 
@@ -35,6 +35,10 @@ test-slow: venv
 
 bench: venv
 	$(PY) -m pytest -q -m benchmark tests/benchmarks --benchmark-columns=mean,stddev,ops,rounds
+
+# The published results: tables, figures and report.md from the committed runs in docs/results/runs.
+results: venv
+	$(PY) -m rc_agents.report docs/results/runs --out docs/results
 
 lint: venv
 	$(VENV)/bin/ruff format --check .

@@ -154,14 +154,14 @@ def plot(demo: DemoArgs, dirs: dict[str, Path], out: Path) -> None:
     curves = committed_curves(Path(demo.results_dir), demo.committed_env)
     for i, (label, c, seeds) in enumerate(curves):
         color = "C0" if label.startswith("TD3") else "C1"
-        ax_committed.plot(c.steps / 1000, c.median, color=color, label=f"{label}, {seeds} seeds")
+        ax_committed.plot(c.steps / 1000, c.median, color=color, label=f"{label}, seeds: {seeds}")
         ax_committed.fill_between(c.steps / 1000, c.q25, c.q75, color=color, alpha=0.2, lw=0)
         for s in c.switches:
             ax_committed.axvline(s / 1000, color=color, ls="--", lw=0.8, alpha=0.7, zorder=i)
     if curves:
         ax_committed.set_title(
-            f"committed runs of {demo.committed_env} (docs/results): return at w_c = 1,\n"
-            "median and IQR of the 50k-step running mean; dashed: switch steps",
+            f"committed: {demo.committed_env}, return at w_c = 1\n"
+            "(50k-step running mean, median and IQR; dashed: switches)",
             fontsize=9,
         )
         ax_committed.legend(fontsize=7)

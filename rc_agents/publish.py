@@ -16,6 +16,9 @@ import shutil
 import sys
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Annotated
+
+import tyro
 
 FILES = ("config.json", "summary.json")
 
@@ -24,9 +27,9 @@ FILES = ("config.json", "summary.json")
 class PublishArgs:
     """Flags of publish."""
 
-    source: str
+    source: Annotated[str, tyro.conf.Positional]
     """folder of run directories (e.g. runs/)."""
-    dest: str
+    dest: Annotated[str, tyro.conf.Positional]
     """results folder (e.g. docs/results/runs/)."""
 
 
@@ -66,6 +69,4 @@ def main(args: PublishArgs) -> list[Path]:
 
 
 if __name__ == "__main__":
-    import tyro
-
     main(tyro.cli(PublishArgs))
