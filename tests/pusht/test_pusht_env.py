@@ -17,6 +17,10 @@ import rc_envs  # noqa: F401  (registers the IDs)
 from rc_envs.pusht import ENV_ID, geometry, register_pusht_envs
 from rc_envs.pusht.env import TARGET_POSE, V_MAX, PushTEnv
 from rc_envs.spec import RewardSpec
+from tests.env_contract import (
+    assert_bad_actions_and_weights_fail_loudly,
+    assert_out_of_range_actions_are_clipped,
+)
 
 ID = "rc_envs/PushT-v0"
 TERMS = ("task", "success", "action", "smoothness")
@@ -250,28 +254,11 @@ def test_walls_stop_the_pusher_and_the_block():
 
 
 def test_out_of_range_actions_are_clipped():
-    a, b = gym.make(ID), gym.make(ID)
-    a.reset(seed=2)
-    b.reset(seed=2)
-    for _ in range(5):
-        oa, ra, *_ = a.step([5.0, -3.0])
-        ob, rb, *_ = b.step([1.0, -1.0])
-        np.testing.assert_array_equal(oa, ob)
-        assert ra == rb
+    assert_out_of_range_actions_are_clipped(ID, outside=[5.0, -3.0], inside=[1.0, -1.0])
 
 
 def test_bad_input_fails_loudly():
-    env = gym.make(ID)
-    env.reset(seed=0)
-    for bad in ([np.nan, 0.0], [0.0, np.inf], [0.0], [[0.0, 0.0]], [0.0, 0.0, 0.0]):
-        with pytest.raises(ValueError, match="action"):
-            env.step(np.array(bad))
-    with pytest.raises(ValueError, match="nan"):
-        env.step([math.nan, 0.0])
-    with pytest.raises(ValueError, match="w_c"):
-        gym.make(ID, w_c=-1.0)
-    with pytest.raises(ValueError, match="w_c"):
-        gym.make(ID, w_c=math.nan)
+    assert_bad_actions_and_weights_fail_loudly(ID)
     with pytest.raises(TypeError):
         gym.make(ID, colour="red")
     with pytest.raises(ValueError, match="success_coverage"):
@@ -282,6 +269,7 @@ def test_bad_input_fails_loudly():
         PushTEnv(render_mode="human")
     with pytest.raises(RuntimeError, match="reset"):
         PushTEnv().step(np.zeros(2))
+    env = gym.make(ID)
     with pytest.raises(ValueError, match="block"):
         env.reset(options={"block": (20.0, 256.0, 0.0)})  # off the table
     with pytest.raises(ValueError, match="block"):

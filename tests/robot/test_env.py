@@ -12,6 +12,10 @@ import rc_envs  # noqa: F401  (registers the IDs)
 from rc_envs.robot import maps
 from rc_envs.robot.env import MobileRobotEnv
 from rc_envs.spec import RewardSpec
+from tests.env_contract import (
+    assert_bad_actions_and_weights_fail_loudly,
+    assert_out_of_range_actions_are_clipped,
+)
 
 ID = "rc_envs/MobileRobot-v0"
 SIZE = 12.0
@@ -235,11 +239,7 @@ def test_reward_is_exactly_terms_at_weights(base_terms):
 
 
 def test_bad_input_fails_loudly():
-    env = gym.make(ID)
-    env.reset(seed=0)
-    for bad in ([np.nan, 0.0], [0.0, np.inf], [0.0], [[0.0, 0.0]]):
-        with pytest.raises(ValueError):
-            env.step(np.array(bad))
+    assert_bad_actions_and_weights_fail_loudly(ID)
     with pytest.raises(ValueError, match="gpz"):
         gym.make(ID, base_terms="gpz")
     with pytest.raises(ValueError, match="w_c"):
@@ -264,14 +264,7 @@ def test_bad_input_fails_loudly():
 
 
 def test_out_of_range_actions_are_clipped():
-    a, b = gym.make(ID), gym.make(ID)
-    a.reset(seed=2)
-    b.reset(seed=2)
-    for _ in range(5):
-        oa, ra, *_ = a.step([5.0, -3.0])
-        ob, rb, *_ = b.step([1.0, -1.0])
-        np.testing.assert_array_equal(oa, ob)
-        assert ra == rb
+    assert_out_of_range_actions_are_clipped(ID, outside=[5.0, -3.0], inside=[1.0, -1.0])
 
 
 def test_sync_vector_env_carries_term_arrays():
