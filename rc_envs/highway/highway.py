@@ -40,13 +40,13 @@ class HighwayEnv(DrivingEnv):
     clips the features to [-1, 1] (presence: {0, 1}), and the Box says so (highway-env's own
     declares (-inf, inf)):
 
-    | feature j | content                  | normalised from   |
-    |-----------|--------------------------|-------------------|
-    | 0         | presence (1, or 0: none) | -                 |
-    | 1         | x (along the road; the ego saturates at 200 m) | [-200, 200] m |
-    | 2         | y (across, + to the right) | [-12, 12] m     |
-    | 3         | vx                       | [-80, 80] m/s     |
-    | 4         | vy                       | [-80, 80] m/s     |
+    | feature j | content                                       | normalised from |
+    |-----------|-----------------------------------------------|-----------------|
+    | 0         | presence (1, or 0: no vehicle)                | -               |
+    | 1         | x, along the road (the ego's: 1 beyond 200 m) | [-200, 200] m   |
+    | 2         | y, across it (+ to the right)                 | [-12, 12] m     |
+    | 3         | vx                                            | [-80, 80] m/s   |
+    | 4         | vy                                            | [-80, 80] m/s   |
 
     ``config={"observation": {...}}`` changes it (any Box observation, flattened the same way;
     bounds from ``rc_envs.highway.observation.observation_bounds``).
