@@ -2,8 +2,9 @@
 
 ``rc_envs/highway-v0`` (highway-env's fast highway) and ``rc_envs/racetrack-v0`` (its
 ``racetrack-v1``), continuous control. Modules, one job each: ``rewards`` (the terms, pure
-functions, and the RewardSpecs), ``config`` (highway-env's config for one env), ``env`` (the
-shared Gymnasium env around a highway-env env), ``highway`` and ``racetrack`` (the two IDs).
+functions, and the RewardSpecs), ``config`` (highway-env's config for one env), ``observation``
+(the bounds of its observation), ``sim`` (the highway-env names used), ``env`` (the shared
+Gymnasium env around a highway-env env), ``highway`` and ``racetrack`` (the two IDs).
 highway-env (``pip install 'reward-curriculum[highway]'``) is imported only by ``gym.make``.
 """
 

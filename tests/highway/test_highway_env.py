@@ -1,7 +1,6 @@
 """highway-v0 and racetrack-v0: the Gymnasium contract, terms and rewards, determinism, episode
 ends, config, bad input."""
 
-import math
 import os
 import random
 import subprocess
@@ -16,6 +15,10 @@ from gymnasium.utils.env_checker import check_env
 import rc_envs  # noqa: F401  (registers the IDs)
 from rc_envs.highway import HIGHWAY_IDS, register_highway_envs
 from rc_envs.spec import RewardSpec
+from tests.env_contract import (
+    assert_bad_actions_and_weights_fail_loudly,
+    assert_out_of_range_actions_are_clipped,
+)
 
 pytest.importorskip("highway_env")
 from rc_envs.highway.highway import HighwayEnv  # noqa: E402  (needs highway-env)
@@ -342,27 +345,13 @@ def test_config_takes_effect_at_construction():
 
 
 def test_out_of_range_actions_are_clipped():
-    a, b = gym.make(HIGHWAY), gym.make(HIGHWAY)
-    a.reset(seed=2)
-    b.reset(seed=2)
-    for _ in range(3):
-        oa, ra, *_ = a.step([5.0, -0.01])
-        ob, rb, *_ = b.step([1.0, -0.01])
-        np.testing.assert_array_equal(oa, ob)
-        assert ra == rb
+    assert_out_of_range_actions_are_clipped(HIGHWAY, [5.0, -0.01], [1.0, -0.01], steps=3)
 
 
 def test_bad_input_fails_loudly():
+    assert_bad_actions_and_weights_fail_loudly(HIGHWAY)
     env = gym.make(HIGHWAY)
     env.reset(seed=0)
-    for bad in ([np.nan, 0.0], [0.0, np.inf], [0.0], [[0.0, 0.0]], [0.0, 0.0, 0.0]):
-        with pytest.raises(ValueError, match="action"):
-            env.step(np.array(bad))
-    with pytest.raises(ValueError, match="nan"):
-        env.step([math.nan, 0.0])
-    for w_c in (-1.0, math.nan, math.inf):
-        with pytest.raises(ValueError, match="w_c"):
-            gym.make(HIGHWAY, w_c=w_c)
     with pytest.raises(TypeError):
         gym.make(HIGHWAY, colour="red")
     for config, match in (
