@@ -11,11 +11,12 @@ from torch import nn
 
 
 def mlp(in_dim: int, hidden: Sequence[int], out_dim: int) -> nn.Sequential:
-    """``Linear -> ReLU -> ... -> Linear`` with the given hidden layer sizes."""
+    """``Linear -> ReLU -> ... -> Linear`` with the given hidden layer sizes (in-place ReLUs:
+    a Linear's backward needs its input, not its output, so nothing autograd saves is overwritten)."""
     dims = [in_dim, *hidden]
     layers: list[nn.Module] = []
     for d_in, d_out in zip(dims[:-1], dims[1:], strict=True):
-        layers += [nn.Linear(d_in, d_out), nn.ReLU()]
+        layers += [nn.Linear(d_in, d_out), nn.ReLU(inplace=True)]
     return nn.Sequential(*layers, nn.Linear(dims[-1], out_dim))
 
 
@@ -50,14 +51,14 @@ class TwinCritic(nn.Module):
         """``Q_i(x)`` of every member, shape ``(n, batch, 1)``, for ``x`` of shape ``(batch, in)``;
         ``member=i`` evaluates member ``i`` alone (shape ``(1, batch, 1)``)."""
         n = self.n if member is None else 1
-        h = x.expand(n, *x.shape)
+        h = x.expand(n, *x.shape).contiguous()  # bmm of a stride-0 batch is slower in backward
         last = len(self.weights) - 1
         for i, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
             if member is not None:
                 w, b = w[member : member + 1], b[member : member + 1]
             h = torch.baddbmm(b, h, w)
             if i < last:
-                h = torch.relu(h)
+                h = torch.relu_(h)  # in place: baddbmm's backward does not need its output
         return h
 
 

@@ -74,7 +74,8 @@ class Actor(nn.Module):
     def __init__(self, obs_dim: int, action_dim: int, low, high, hidden=(256, 256)):
         super().__init__()
         self.net = mlp(obs_dim, hidden, action_dim)
-        low_t, high_t = torch.as_tensor(low), torch.as_tensor(high)
+        low_t = torch.as_tensor(low, dtype=torch.float32)
+        high_t = torch.as_tensor(high, dtype=torch.float32)
         self.register_buffer("action_scale", (high_t - low_t) / 2)
         self.register_buffer("action_bias", (high_t + low_t) / 2)
         self.register_buffer("low", low_t)
