@@ -13,7 +13,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import gymnasium as gym
 import numpy as np
 
 from rc_envs.pusht import geometry
@@ -156,16 +155,3 @@ class ScriptedPusher:
             return np.zeros(2, dtype=np.float32)
         v = min(speed, d / DT) / d
         return np.clip(np.array([dx * v, dy * v]) / V_MAX, -1.0, 1.0).astype(np.float32)
-
-
-def rollout(env: gym.Env, policy: ScriptedPusher, seed: int) -> tuple[str | None, float, int]:
-    """Run one episode; returns ``(outcome, return, steps)``."""
-    obs, _ = env.reset(seed=seed)
-    policy.reset()
-    total, steps = 0.0, 0
-    while True:
-        obs, r, terminated, truncated, info = env.step(policy(obs))
-        total += r
-        steps += 1
-        if terminated or truncated:
-            return info["outcome"], total, steps

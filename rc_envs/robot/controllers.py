@@ -153,18 +153,3 @@ class PurePursuit:
         hi = np.searchsorted(ang, beam) % len(ang)
         expected = np.minimum(rng[hi], rng[hi - 1])  # hi - 1 wraps to the last at 0
         return (ranges < self.yield_distance) & (ranges < expected - self.mover_tolerance)
-
-
-def rollout(
-    env: gym.Env, policy: PurePursuit, seed: int, options: dict | None = None
-) -> tuple[str | None, float, int]:
-    """Run one episode; returns ``(outcome, return, steps)``."""
-    obs, _ = env.reset(seed=seed, options=options)
-    policy.reset()
-    total, steps = 0.0, 0
-    while True:
-        obs, r, terminated, truncated, info = env.step(policy(obs))
-        total += r
-        steps += 1
-        if terminated or truncated:
-            return info["outcome"], total, steps

@@ -7,7 +7,8 @@ seeds 0-199 and 20 of seeds 0-19.
 import gymnasium as gym
 
 import rc_envs  # noqa: F401  (registers the IDs)
-from rc_envs.pusht.controller import ScriptedPusher, rollout
+from rc_envs.episodes import rollout
+from rc_envs.pusht.controller import ScriptedPusher
 
 ID = "rc_envs/PushT-v0"
 

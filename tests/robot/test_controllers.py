@@ -13,8 +13,9 @@ import numpy as np
 import pytest
 
 import rc_envs  # noqa: F401  (registers the IDs)
+from rc_envs.episodes import rollout
 from rc_envs.robot import maps
-from rc_envs.robot.controllers import PurePursuit, rollout
+from rc_envs.robot.controllers import PurePursuit
 
 ID = "rc_envs/MobileRobot-v0"
 
