@@ -28,7 +28,7 @@ import json
 import math
 from collections import defaultdict
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -36,6 +36,7 @@ import numpy as np
 import tyro
 
 from rc_agents import paper_results, scores
+from rc_agents.runlog import window_summary
 
 IGNORED_KEYS = frozenset(
     {"seed", "run_name", "runs_dir", "resume", "progress", "torch_threads", "device"}
@@ -101,8 +102,13 @@ def _flatten(config: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def load_run(path: Path) -> Run:
-    """The run in directory ``path`` (which has ``config.json`` and ``summary.json``)."""
+def load_run(path: Path, window: int | None = None) -> Run:
+    """The run in directory ``path`` (which has ``config.json`` and ``summary.json``).
+
+    ``window``: recompute the summary's last-window means over the last ``window`` training steps
+    from the run's episode records (and record it as the run's ``summary_window``), for runs
+    shorter than or compared at another window than the one they were summarised with.
+    """
     config = json.loads((path / "config.json").read_text(encoding="utf-8"))
     summary = json.loads((path / "summary.json").read_text(encoding="utf-8"))
     spec = config.get("reward_spec") or {}
@@ -111,7 +117,7 @@ def load_run(path: Path) -> Run:
         settings["w_c"] = spec.get("w_c")
     for key in UNUSED.get(settings.get("curriculum"), ()):
         settings.pop(key, None)
-    return Run(
+    run = Run(
         path=path,
         algo=str(config.get("algo") or summary.get("algo")),
         family=config.get("reward_family") or spec.get("family"),
@@ -120,12 +126,21 @@ def load_run(path: Path) -> Run:
         spec=spec,
         summary=summary,
     )
+    if window is None:
+        return run
+    if not window > 0:
+        raise ValueError(f"the summary window must be a positive number of steps, got {window}")
+    means = window_summary(run.metrics("episode"), int(summary["total_steps"]), window)
+    return replace(
+        run, settings={**run.settings, "summary_window": window}, summary={**summary, **means}
+    )
 
 
-def load_runs(runs_dir: Path) -> list[Run]:
-    """Every finished run below ``runs_dir`` (directories with config.json and summary.json)."""
+def load_runs(runs_dir: Path, window: int | None = None) -> list[Run]:
+    """Every finished run below ``runs_dir`` (directories with config.json and summary.json);
+    ``window`` as in :func:`load_run`."""
     paths = sorted(p.parent for p in Path(runs_dir).rglob("summary.json"))
-    return [load_run(p) for p in paths if (p / "config.json").exists()]
+    return [load_run(p, window) for p in paths if (p / "config.json").exists()]
 
 
 def _key(value: Any) -> str:
@@ -710,6 +725,9 @@ class ReportArgs:
     """bootstrap replicates of the aggregate CIs."""
     bootstrap_seed: int = 0
     """seed of the bootstrap (fixed: the aggregate table is reproducible)."""
+    window: int | None = None
+    """recompute every run's last-window means over this many final steps from its metrics
+    (default: its summary.json, the last 50k steps unless the run set --summary-window)."""
 
 
 TABLES = ("td3_dm", "sac_dm", "switch_steps", "robot", "aggregate", "all_configs")
@@ -744,7 +762,9 @@ def tables(groups: list[Group], args: ReportArgs) -> dict[str, str]:
 def main(args: ReportArgs) -> dict[str, str]:
     """Write the tables, figures and report.md; returns the tables by name."""
     runs_dir = Path(args.runs or args.runs_dir or "runs")
-    runs = load_runs(runs_dir)
+    if args.window is not None and args.window <= 0:
+        raise SystemExit(f"error: --window must be a positive number of steps, got {args.window}")
+    runs = load_runs(runs_dir, args.window)
     if not runs:
         raise SystemExit(f"error: no finished runs (summary.json + config.json) under {runs_dir}")
     groups = group_runs(runs)

@@ -71,14 +71,16 @@ def read_metrics(run_dir: Path, kind: str | None = None) -> list[dict[str, Any]]
     return [r for r in records if kind is None or r["kind"] == kind]
 
 
-def summarize(run_dir: Path, total_steps: int, window: int, extra: dict[str, Any]) -> dict:
-    """The paper's headline metric and friends, written to ``summary.json``.
+def window_summary(episodes: list[dict[str, Any]], total_steps: int, window: int) -> dict[str, Any]:
+    """Means of the episode records that ended within the last ``window`` of ``total_steps``.
 
-    ``return_report_last``: mean episode return at the spec's ``report_w_c`` over the episodes that
-    ended within the last ``window`` training steps (the paper's "last 50k steps", Sec. V/VI).
+    ``return_report_last``: mean episode return at the spec's ``report_w_c`` over those episodes
+    (the paper's "last 50k steps", Sec. V/VI); likewise ``return_last``, ``return_base_last``,
+    ``length_last``, every ``term/<name>_last`` and ``success_rate_last`` where episodes report
+    ``is_success``. A key whose episodes hold no value is ``None``.
     """
-    episodes = [e for e in read_metrics(run_dir, "episode") if e["step"] > total_steps - window]
-    summary: dict[str, Any] = {"total_steps": total_steps, "window": window, **extra}
+    episodes = [e for e in episodes if e["step"] > total_steps - window]
+    summary: dict[str, Any] = {"total_steps": total_steps, "window": window}
     summary["episodes_in_window"] = len(episodes)
     keys = ["return_report", "return", "return_base", "length"]
     if episodes:
@@ -89,6 +91,13 @@ def summarize(run_dir: Path, total_steps: int, window: int, extra: dict[str, Any
     successes = [e["is_success"] for e in episodes if "is_success" in e]
     if successes:
         summary["success_rate_last"] = sum(successes) / len(successes)
+    return summary
+
+
+def summarize(run_dir: Path, total_steps: int, window: int, extra: dict[str, Any]) -> dict:
+    """:func:`window_summary` of the run's episodes with ``extra``, written to ``summary.json``."""
+    means = window_summary(read_metrics(run_dir, "episode"), total_steps, window)
+    summary = {"total_steps": total_steps, "window": window, **extra, **means}
     with open(Path(run_dir) / "summary.json", "w", encoding="utf-8") as f:
         json.dump(summary, f, indent=2)
     return summary

@@ -216,6 +216,30 @@ def test_window_table_uses_summary_and_curves_use_metrics(tmp_path):
     np.testing.assert_allclose(got, [np.nan, 1.5, 3.0, np.nan])
 
 
+def test_window_flag_recomputes_the_last_window_from_the_metrics(tmp_path):
+    # summarised over the last 50k steps (5 late episodes of 300); over the last 20k the same
+    # run has 2 episodes, all late; over the last 100k, 5 late and 5 early (0) ones
+    write_run(tmp_path, "r", late={"task": 400.0, "action": -100.0}, gz=True)
+    assert report.load_runs(tmp_path)[0].summary["return_report_last"] == 300.0
+    short = report.load_runs(tmp_path, window=20_000)[0]
+    assert short.summary["episodes_in_window"] == 2 and short.summary["window"] == 20_000
+    assert short.summary["return_report_last"] == 300.0
+    long = report.load_runs(tmp_path, window=100_000)[0]
+    assert long.summary["episodes_in_window"] == 10
+    assert long.summary["return_report_last"] == 150.0 and long.summary["term/task_last"] == 200.0
+    assert long.settings["summary_window"] == 100_000  # curves and table captions follow it
+    assert long.summary["switch_step"] is None and long.summary["algo"] == "rc_td3"  # kept
+    tables = report.main(
+        report.ReportArgs(
+            runs=str(tmp_path), out=str(tmp_path / "out"), figures=False, window=100_000
+        )
+    )
+    assert "the last-100k-steps means" in tables["all_configs"]
+    assert "| finger-spin | – | 150 |" in tables["td3_dm"]  # an RC run alone: 150, unmarked
+    with pytest.raises(SystemExit, match="--window must be a positive"):
+        report.main(report.ReportArgs(runs=str(tmp_path), out=str(tmp_path / "o2"), window=0))
+
+
 def test_curve_median_and_interquartile_band_over_seeds(tmp_path):
     for seed, value in enumerate([100.0, 200.0, 300.0, 400.0], 1):
         write_run(tmp_path, f"s{seed}", seed=seed, late={"task": value, "action": 0.0},
