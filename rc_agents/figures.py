@@ -6,7 +6,8 @@
   variant (baseline, RC, static switches, resets): the median over seeds with the interquartile
   band of the report-weight episode return as a running mean over the summary window (50k steps),
   and each seed's switch step as a dashed line;
-- ``robot.png``: the mobile robot's return, r_b, r_c and success rate over ``w_c``, mean ± std.
+- ``robot.png``, ``highway.png``, ``pusht.png``: a task family's return, r_b, r_c and success
+  rate over ``w_c``, mean ± std.
 """
 
 from __future__ import annotations
@@ -21,7 +22,8 @@ from matplotlib.figure import Figure
 
 from rc_agents.report import (
     ALGO_NAMES,
-    ROBOT_METRICS,
+    FAMILY_METRICS,
+    FAMILY_TITLES,
     Group,
     comparisons,
     partitions,
@@ -203,41 +205,39 @@ def curve_figures(groups: list[Group], out_dir: Path) -> list[Path]:
     return paths
 
 
-def robot_figures(groups: list[Group], out_dir: Path) -> list[Path]:
-    """The paper's robot figure: per metric a panel, a line per algo and variant over w_c."""
-    lines: dict[tuple, list[Group]] = defaultdict(list)
-    for (_, family), labels in partitions(groups).items():
-        if family != "robot":
+def family_figures(groups: list[Group], out_dir: Path) -> list[Path]:
+    """Per task family outside DM Control (the paper's robot figure): a panel per metric, a line
+    per algo and variant over the training w_c; ``<family>.png``."""
+    paths = []
+    for family, title in FAMILY_TITLES.items():
+        lines: dict[tuple, list[Group]] = defaultdict(list)
+        for (_, fam), labels in partitions(groups).items():
+            if fam != family:
+                continue
+            for g in labels.groups:
+                context = labels.context(g)
+                name = labels.variant(g) + (f" ({context})" if context else "")
+                lines[(variant_order(g)[0] > 0, g.algo, name)].append(g)
+        if not lines:
             continue
-        for g in labels.groups:
-            context = labels.context(g)
-            name = labels.variant(g) + (f" ({context})" if context else "")
-            lines[(variant_order(g)[0] > 0, g.algo, name)].append(g)
-    if not lines:
-        return []
-    fig, axes = _grid(len(ROBOT_METRICS), width=4.0, height=3.3, cols=4)
-    for ax, (title, metric, _) in zip(axes, ROBOT_METRICS, strict=True):
-        for i, key in enumerate(sorted(lines)):
-            stats = [(g.w_c, g.stat(metric)) for g in sorted(lines[key], key=lambda g: g.w_c)]
-            points = [(w, s.mean, s.std) for w, s in stats if s is not None]
-            if points:
-                w, mean, std = zip(*points, strict=True)
-                ax.errorbar(
-                    w,
-                    mean,
-                    yerr=std,
-                    marker="o",
-                    ms=3,
-                    capsize=3,
-                    color=f"C{i % 10}",
-                    label=key[-1],
-                )
-        ax.set_title(title, fontsize=10)
-        ax.set_xlabel("training w_c", fontsize=8)
-        ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=7)
-    fig.suptitle("Mobile robot: last-window means, mean ± std over seeds")
-    return [_save(fig, out_dir / "robot.png")]
+        fig, axes = _grid(len(FAMILY_METRICS), width=4.0, height=3.3, cols=4)
+        for ax, (metric_title, metric, _) in zip(axes, FAMILY_METRICS, strict=True):
+            for i, key in enumerate(sorted(lines)):
+                stats = [(g.w_c, g.stat(metric)) for g in sorted(lines[key], key=lambda g: g.w_c)]
+                points = [(w, s.mean, s.std) for w, s in stats if s is not None]
+                if points:
+                    w, mean, std = zip(*points, strict=True)
+                    ax.errorbar(
+                        w, mean, yerr=std, marker="o", ms=3, capsize=3, color=f"C{i % 10}",
+                        label=key[-1],
+                    )  # fmt: skip
+            ax.set_title(metric_title, fontsize=10)
+            ax.set_xlabel("training w_c", fontsize=8)
+            ax.grid(alpha=0.3)
+        axes[0].legend(fontsize=7)
+        fig.suptitle(f"{title}: last-window means, mean ± std over seeds")
+        paths.append(_save(fig, out_dir / f"{family}.png"))
+    return paths
 
 
 def draw_all(groups: list[Group], out_dir: Path) -> list[Path]:
@@ -245,5 +245,5 @@ def draw_all(groups: list[Group], out_dir: Path) -> list[Path]:
     return (
         scatter_figures(groups, out_dir)
         + curve_figures(groups, out_dir)
-        + robot_figures(groups, out_dir)
+        + family_figures(groups, out_dir)
     )

@@ -9,7 +9,8 @@ Reads every run directory below the runs folder that has ``config.json`` and ``s
 - ``tables/td3_dm.md``, ``tables/sac_dm.md``: the appendix layout, baseline and RC per ``w_c``,
   mean ± std over seeds of ``return_report_last``, the paper's values beside ours;
 - ``tables/switch_steps.md``: the auto switch step per task and ``w_c`` (k steps);
-- ``tables/robot.md``: the mobile robot's return, r_b, r_c and success rate per ``w_c``;
+- ``tables/robot.md``, ``tables/highway.md``, ``tables/pusht.md``: a task family's return, r_b,
+  r_c and success rate per ``w_c``;
 - ``tables/all_configs.md``: every configuration (static switches, reset ablations, ...);
 - ``tables/aggregate.md``: rliable's IQM and probability of improvement over tasks (needs the
   ``report`` extra);
@@ -592,36 +593,45 @@ def _weighted(run: Run, weights: dict[str, float]) -> float | None:
     return math.fsum(w * v for w, v in zip(weights.values(), values, strict=True))
 
 
-ROBOT_METRICS: tuple[tuple[str, str | Callable[[Run], float | None], int], ...] = (
+FAMILY_METRICS: tuple[tuple[str, str | Callable[[Run], float | None], int], ...] = (
     ("return (report w_c)", "return_report_last", 1),
     ("r_b", base_return, 1),
     ("r_c", constraint_return, 1),
     ("success rate", "success_rate_last", 3),
 )
-"""(column, summary key or function of a run, decimals) of the robot table and figure."""
+"""(column, summary key or function of a run, decimals) of the family tables and figures."""
+FAMILY_TITLES = {"robot": "Mobile robot", "highway": "Highway driving", "pusht": "PushT"}
+"""the task families outside DM Control that get a table and a figure over w_c, by title."""
 
 
-def robot_table(groups: list[Group]) -> str | None:
-    """The mobile robot per algo, variant and w_c (the paper's robot figure as numbers)."""
-    rows, pooled, robot = [], [], []
-    for (algo, family), labels in partitions(groups).items():
-        if family != "robot":
+def weighted_sum_text(weights: dict[str, float]) -> str:
+    """``{"goal": 1, "progress": 0.25}`` -> ``goal + 0.25 progress``."""
+    return " + ".join(name if w == 1 else f"{w:g} {name}" for name, w in weights.items())
+
+
+def family_table(groups: list[Group], family: str) -> str | None:
+    """One task family per algo, variant and w_c: the return at the report weight, r_b, r_c and
+    the success rate (for the robot, the paper's robot figure as numbers)."""
+    rows, pooled, members = [], [], []
+    for (algo, fam), labels in partitions(groups).items():
+        if fam != family:
             continue
-        robot += labels.groups
+        members += labels.groups
         for g in sorted(
             labels.groups,
-            key=lambda g: (labels.context(g), variant_order(g), labels.variant(g), g.w_c),
+            key=lambda g: (g.task, labels.context(g), variant_order(g), labels.variant(g), g.w_c),
         ):
             norm = g.normalised()
-            row = [labels.variant(g), labels.context(g) or MISSING, f"{g.w_c:g}", str(len(g.runs))]
-            row += [cell(g.stat(metric), digits) for _, metric, digits in ROBOT_METRICS]
+            row = [g.task, labels.variant(g), labels.context(g) or MISSING, f"{g.w_c:g}"]
+            row.append(str(len(g.runs)))
+            row += [cell(g.stat(metric), digits) for _, metric, digits in FAMILY_METRICS]
             row.append(cell(g.stat(norm), 3) if norm else MISSING)
             row.append(
                 switch_cell(g.switch_steps(), len(g.runs)) if g.curriculum == "auto" else MISSING
             )
             rows.append(row)
         rc_steps = [s / 1000 for g in labels.groups if g.is_rc for s in g.switch_steps()]
-        if rc_steps:
+        if rc_steps and family == "robot":
             paper = paper_results.ROBOT_SWITCH_STEPS_K.get(algo)
             pooled.append(
                 [
@@ -632,13 +642,16 @@ def robot_table(groups: list[Group]) -> str | None:
             )
     if not rows:
         return None
-    header = ["variant", "settings", "w_c", "seeds"] + [name for name, _, _ in ROBOT_METRICS]
+    header = ["task", "variant", "settings", "w_c", "seeds"]
+    header += [name for name, _, _ in FAMILY_METRICS]
     header += ["normalised", "switch step [k]"]
+    spec = members[0].spec
     text = (
-        f"Mean ± std over seeds of each run's means over its last {_window(robot)} steps: the "
-        f"return at the report weight w_c = {_report_w_c(robot)}, r_b = the base group alone "
-        "(goal + 0.25 progress), r_c = the constraint terms (velocity + action + path, before "
-        "w_c), the success rate.\n\n" + _table(header, rows)
+        f"Mean ± std over seeds of each run's means over its last {_window(members)} steps: the "
+        f"return at the report weight w_c = {_report_w_c(members)}, r_b = the base group alone "
+        f"({weighted_sum_text(spec.get('base', {}))}), r_c = the constraint terms "
+        f"({weighted_sum_text(spec.get('constraint', {}))}, before w_c), the success rate.\n\n"
+        + _table(header, rows)
     )
     if pooled:
         text += "\nAuto switch step over all w_c [k steps]:\n\n"
@@ -730,12 +743,12 @@ class ReportArgs:
     (default: its summary.json, the last 50k steps unless the run set --summary-window)."""
 
 
-TABLES = ("td3_dm", "sac_dm", "switch_steps", "robot", "aggregate", "all_configs")
+TABLES = ("td3_dm", "sac_dm", "switch_steps", *FAMILY_TITLES, "aggregate", "all_configs")
 TITLES = {
     "td3_dm": "RC-TD3 vs TD3 on DM Control",
     "sac_dm": "RC-SAC vs SAC on DM Control",
     "switch_steps": "Switch steps",
-    "robot": "Mobile robot",
+    **FAMILY_TITLES,
     "aggregate": "Aggregate over tasks",
     "all_configs": "All configurations",
 }
@@ -747,7 +760,7 @@ def tables(groups: list[Group], args: ReportArgs) -> dict[str, str]:
         "td3_dm": dm_table(groups, "rc_td3"),
         "sac_dm": dm_table(groups, "rc_sac"),
         "switch_steps": switch_table(groups),
-        "robot": robot_table(groups),
+        **{family: family_table(groups, family) for family in FAMILY_TITLES},
     }
     try:
         import rliable  # noqa: F401

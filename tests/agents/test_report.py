@@ -292,20 +292,22 @@ def test_normalisation_ranges_follow_the_envs():
     assert rewards.spec(0.5).report_w_c == ROBOT_SPEC["report_w_c"]
 
 
-def test_robot_table_derives_r_b_and_r_c_from_the_terms(tmp_path):
+def test_family_table_derives_r_b_and_r_c_from_the_terms(tmp_path):
     late = {"goal": 50.0, "progress": 40.0, "velocity": 100.0, "action": -20.0, "path": 10.0}
     for seed in (1, 2):
         write_run(tmp_path, f"rc{seed}", env="MobileRobot", family="robot", w_c=0.5, seed=seed,
                   late=late, success=seed == 1, switched_at=150_000, total=300_000)  # fmt: skip
         write_run(tmp_path, f"off{seed}", env="MobileRobot", family="robot", w_c=0.5, seed=seed,
                   late=late, success=False, curriculum="off", total=300_000)  # fmt: skip
-    table = report.robot_table(report.group_runs(report.load_runs(tmp_path)))
+    table = report.family_table(report.group_runs(report.load_runs(tmp_path)), "robot")
+    assert "r_b = the base group alone (goal + 0.25 progress)" in table
+    assert "r_c = the constraint terms (velocity + action + path, before w_c)" in table
     # report return = 50 + 0.25 * 40 + 0.1 * (100 - 20 + 10) = 69; r_b = 60; r_c = 90
-    rc = row_of(table, "RC-TD3")
-    assert rc[2:9] == ["0.5", "2", "69.0 ± 0.0", "60.0 ± 0.0", "90.0 ± 0.0", "0.500 ± 0.707",
+    rc = row_of(table, "MobileRobot | RC-TD3")
+    assert rc[3:10] == ["0.5", "2", "69.0 ± 0.0", "60.0 ± 0.0", "90.0 ± 0.0", "0.500 ± 0.707",
                        f"{(69 + 165) / 430:.3f} ± 0.000"]  # fmt: skip
-    assert rc[9] == "150 ± 0"
-    assert row_of(table, "TD3")[7] == "0.000 ± 0.000"
+    assert rc[10] == "150 ± 0"
+    assert row_of(table, "MobileRobot | TD3")[8] == "0.000 ± 0.000"
     assert "| RC-TD3 | 150 ± 0 | 170 ± 44 |" in table  # pooled over w_c, beside the paper's
 
 
