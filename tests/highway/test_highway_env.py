@@ -18,6 +18,8 @@ from rc_envs.spec import RewardSpec
 from tests.env_contract import (
     assert_bad_actions_and_weights_fail_loudly,
     assert_out_of_range_actions_are_clipped,
+    assert_same_trajectory,
+    trajectory,
 )
 
 pytest.importorskip("highway_env")
@@ -198,36 +200,14 @@ def test_stateful_terms_start_afresh_each_episode(env_id):
     assert info["reward_terms"]["jerk"] == pytest.approx(-0.1, abs=1e-15)  # a_{-1} = 0
 
 
-def trajectory(env, seed, n=40):
-    rng = np.random.default_rng(7)
-    obs, _ = env.reset(seed=seed)
-    out = [obs]
-    for _ in range(n):
-        obs, r, term, trunc, info = env.step(rng.uniform(-0.3, 0.3, env.action_space.shape))
-        out.append((obs, r, term, trunc, info["reward_terms"], info["outcome"]))
-        if term or trunc:
-            out.append(env.reset()[0])
-    return out
-
-
-def assert_same(a, b):
-    assert len(a) == len(b)
-    for x, y in zip(a, b, strict=True):
-        if isinstance(x, np.ndarray):
-            np.testing.assert_array_equal(x, y)
-        else:
-            np.testing.assert_array_equal(x[0], y[0])
-            assert x[1:] == y[1:]
-
-
 @pytest.mark.parametrize("env_id", IDS)
 def test_same_seed_same_actions_same_trajectory(env_id):
     used = gym.make(env_id)
-    trajectory(used, 5, n=10)  # an instance that ran another episode first
-    first = trajectory(gym.make(env_id), 11)
-    assert_same(first, trajectory(gym.make(env_id), 11))
-    assert_same(first, trajectory(used, 11))
-    assert not np.array_equal(trajectory(used, 12, n=0)[0], first[0])
+    trajectory(used, 5, n=10, scale=0.3)  # an instance that ran another episode first
+    first = trajectory(gym.make(env_id), 11, n=40, scale=0.3)
+    assert_same_trajectory(first, trajectory(gym.make(env_id), 11, n=40, scale=0.3))
+    assert_same_trajectory(first, trajectory(used, 11, n=40, scale=0.3))
+    assert not np.array_equal(trajectory(used, 12, n=0, scale=0.3)[0], first[0])
 
 
 def test_no_global_random_state_is_used():
@@ -236,7 +216,7 @@ def test_no_global_random_state_is_used():
     random.seed(0)
     np_state, py_state = np.random.get_state(), random.getstate()  # noqa: NPY002
     env = gym.make(HIGHWAY)
-    trajectory(env, 3, n=20)
+    trajectory(env, 3, n=20, scale=0.3)
     after = np.random.get_state()  # noqa: NPY002
     assert all(np.array_equal(x, y) for x, y in zip(np_state, after, strict=True))
     assert random.getstate() == py_state

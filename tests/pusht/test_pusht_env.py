@@ -20,6 +20,8 @@ from rc_envs.spec import RewardSpec
 from tests.env_contract import (
     assert_bad_actions_and_weights_fail_loudly,
     assert_out_of_range_actions_are_clipped,
+    assert_same_trajectory,
+    trajectory,
 )
 
 ID = "rc_envs/PushT-v0"
@@ -143,34 +145,14 @@ def test_smoothness_starts_from_zero_each_episode():
     assert info["reward_terms"]["smoothness"] == pytest.approx(-0.6 / 4, abs=1e-15)
 
 
-def trajectory(env, seed, n=150):
-    rng = np.random.default_rng(7)
-    obs, _ = env.reset(seed=seed)
-    out = [obs]
-    for _ in range(n):
-        obs, r, term, trunc, info = env.step(rng.uniform(-1, 1, 2))
-        out.append((obs, r, term, trunc, info["reward_terms"], info["outcome"]))
-        if term or trunc:
-            out.append(env.reset()[0])
-    return out
-
-
-def assert_same(a, b):
-    assert len(a) == len(b)
-    for x, y in zip(a, b, strict=True):
-        if isinstance(x, np.ndarray):
-            np.testing.assert_array_equal(x, y)
-        else:
-            np.testing.assert_array_equal(x[0], y[0])
-            assert x[1:] == y[1:]
-
-
 def test_same_seed_same_actions_same_trajectory():
     used = gym.make(ID)
-    trajectory(used, 5)  # an instance that ran other episodes first
-    assert_same(trajectory(gym.make(ID), 11), trajectory(gym.make(ID), 11))
-    assert_same(trajectory(gym.make(ID), 11), trajectory(used, 11))
-    assert not np.array_equal(trajectory(gym.make(ID), 12)[0], trajectory(used, 11)[0])
+    trajectory(used, 5, n=150)  # an instance that ran other episodes first
+    assert_same_trajectory(trajectory(gym.make(ID), 11, n=150), trajectory(gym.make(ID), 11, n=150))
+    assert_same_trajectory(trajectory(gym.make(ID), 11, n=150), trajectory(used, 11, n=150))
+    assert not np.array_equal(
+        trajectory(gym.make(ID), 12, n=150)[0], trajectory(used, 11, n=150)[0]
+    )
 
 
 # A fixed episode with pushing; prints a hash of its observations and rewards.

@@ -15,6 +15,8 @@ from rc_envs.spec import RewardSpec
 from tests.env_contract import (
     assert_bad_actions_and_weights_fail_loudly,
     assert_out_of_range_actions_are_clipped,
+    assert_same_trajectory,
+    trajectory,
 )
 
 ID = "rc_envs/MobileRobot-v0"
@@ -190,29 +192,10 @@ def test_time_limit_is_the_one_episode_limit():
     envs.close()
 
 
-def rollout(env, seed, n=120, actions_seed=0):
-    rng = np.random.default_rng(actions_seed)
-    obs, _ = env.reset(seed=seed)
-    out = [obs]
-    for _ in range(n):
-        obs, r, term, trunc, info = env.step(rng.uniform(-1, 1, 2))
-        out.append((obs, r, term, trunc, info["reward_terms"], info["outcome"]))
-        if term or trunc:
-            obs, _ = env.reset()
-            out.append(obs)
-    return out
-
-
 def test_same_seed_same_actions_same_trajectory():
-    a, b = rollout(gym.make(ID), 11), rollout(gym.make(ID), 11)
-    assert len(a) == len(b)
-    for x, y in zip(a, b, strict=True):
-        if isinstance(x, np.ndarray):
-            np.testing.assert_array_equal(x, y)
-        else:
-            np.testing.assert_array_equal(x[0], y[0])
-            assert x[1:] == y[1:]
-    c = rollout(gym.make(ID), 12)
+    a = trajectory(gym.make(ID), 11, n=120, actions_seed=0)
+    assert_same_trajectory(a, trajectory(gym.make(ID), 11, n=120, actions_seed=0))
+    c = trajectory(gym.make(ID), 12, n=120, actions_seed=0)
     assert not np.array_equal(a[0], c[0])
 
 
