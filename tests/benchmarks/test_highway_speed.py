@@ -21,6 +21,7 @@ import rc_envs  # noqa: F401  (registers rc_envs/ IDs)
 pytest.importorskip("highway_env")
 from rc_envs.highway.highway import HighwayEnv  # noqa: E402  (needs highway-env)
 from rc_envs.highway.racetrack import RacetrackEnv  # noqa: E402
+from tests.benchmarks.stepping import step_rate  # noqa: E402
 
 pytestmark = pytest.mark.benchmark
 
@@ -44,22 +45,8 @@ def run_steps(benchmark, env, name):
     rng = np.random.default_rng(0)
     scale = np.array([1.0, 0.05]) if env.action_space.shape == (2,) else np.array([0.3])
     actions = list((rng.uniform(-1.0, 1.0, (STEPS, len(scale))) * scale).astype(np.float32))
-    seeds = itertools.count()
-
-    def setup():
-        env.reset(seed=next(seeds))
-        return (), {}
-
-    def run():
-        for a in actions:
-            _, _, term, trunc, _ = env.step(a)
-            if term or trunc:
-                env.reset()
-
-    benchmark.pedantic(run, setup=setup, rounds=10, iterations=1, warmup_rounds=1)
-    best[name] = STEPS / benchmark.stats.stats.min
-    benchmark.extra_info["steps_per_s_best"] = best[name]
-    benchmark.extra_info["steps_per_s_mean"] = STEPS / benchmark.stats.stats.mean
+    episodes = ((seed, actions) for seed in itertools.count())
+    best[name] = step_rate(benchmark, env, episodes, rounds=10, warmup_rounds=1, reset_on_end=True)
 
 
 @pytest.mark.parametrize("family", PAIRS)

@@ -19,6 +19,7 @@ import pytest
 
 import rc_envs  # noqa: F401  (registers rc_envs/ IDs)
 from rc_envs.pusht.controller import ScriptedPusher
+from tests.benchmarks.stepping import step_rate
 
 pytestmark = pytest.mark.benchmark
 
@@ -28,23 +29,10 @@ best: dict[str, float] = {}
 
 
 def test_pusht_steps(benchmark):
-    env = gym.make(ID)
     rng = np.random.default_rng(0)
     actions = list(rng.uniform(-1.0, 1.0, (STEPS, 2)).astype(np.float32))
-    seeds = itertools.count()
-
-    def setup():
-        env.reset(seed=next(seeds))
-        return (), {}
-
-    def run():
-        for a in actions:
-            env.step(a)  # stepping on after an episode end costs the same; no reset is timed
-
-    benchmark.pedantic(run, setup=setup, rounds=30, iterations=1, warmup_rounds=2)
-    best["steps/s"] = STEPS / benchmark.stats.stats.min
-    benchmark.extra_info["steps_per_s_best"] = best["steps/s"]
-    benchmark.extra_info["steps_per_s_mean"] = STEPS / benchmark.stats.stats.mean
+    episodes = ((seed, actions) for seed in itertools.count())
+    best["steps/s"] = step_rate(benchmark, gym.make(ID), episodes, rounds=30)
 
 
 def test_pusht_contact_steps(benchmark):
@@ -59,22 +47,8 @@ def test_pusht_contact_steps(benchmark):
             actions.append(policy(obs))
             obs, *_ = env.step(actions[-1])
         episodes.append((seed, actions))
-    rounds = itertools.cycle(episodes)
-    state = {}
-
-    def setup():
-        seed, state["actions"] = next(rounds)
-        env.reset(seed=seed)
-        return (), {}
-
-    def run():
-        for a in state["actions"]:  # replays the recorded episode bit for bit
-            env.step(a)
-
-    benchmark.pedantic(run, setup=setup, rounds=30, iterations=1, warmup_rounds=2)
-    best["contact steps/s"] = STEPS / benchmark.stats.stats.min
-    benchmark.extra_info["steps_per_s_best"] = best["contact steps/s"]
-    benchmark.extra_info["steps_per_s_mean"] = STEPS / benchmark.stats.stats.mean
+    # replaying a recorded episode from its seed repeats it bit for bit
+    best["contact steps/s"] = step_rate(benchmark, env, itertools.cycle(episodes), rounds=30)
 
 
 def test_pusht_reset(benchmark):

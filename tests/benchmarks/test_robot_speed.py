@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 import rc_envs  # noqa: F401  (registers rc_envs/ IDs)
+from tests.benchmarks.stepping import step_rate
 
 pytestmark = pytest.mark.benchmark
 
@@ -30,21 +31,9 @@ def test_robot_steps(benchmark):
     rng = np.random.default_rng(0)
     actions = list(rng.uniform(-1.0, 1.0, (STEPS, 2)).astype(np.float32))
     actions = [np.array([0.4, a[1]], dtype=np.float32) for a in actions]  # mostly forward
-    seeds = itertools.count()
-
-    def setup():
-        env.reset(seed=next(seeds))
-        return (), {}
-
-    def run():
-        for a in actions:
-            env.step(a)  # stepping on after an episode end costs the same; no reset is timed
-
-    benchmark.pedantic(run, setup=setup, rounds=30, iterations=1, warmup_rounds=2)
+    episodes = ((seed, actions) for seed in itertools.count())
+    best["steps/s"] = step_rate(benchmark, env, episodes, rounds=30)
     assert env.unwrapped.layout.dynamic
-    best["steps/s"] = STEPS / benchmark.stats.stats.min
-    benchmark.extra_info["steps_per_s_best"] = best["steps/s"]
-    benchmark.extra_info["steps_per_s_mean"] = STEPS / benchmark.stats.stats.mean
 
 
 def test_robot_reset(benchmark):
