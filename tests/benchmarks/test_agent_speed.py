@@ -16,7 +16,6 @@ updates together): ``test_end_to_end_speed.py``. Threads: ``RC_BENCH_THREADS`` (
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import gymnasium as gym
@@ -30,10 +29,10 @@ from rc_agents import rc_sac, rc_td3
 from rc_agents.buffer import TermReplayBuffer
 from rc_agents.curriculum import RewardCurriculum
 from rc_envs import RewardSpec
+from tests.benchmarks.threads import THREADS, bench_threads  # noqa: F401  (autouse)
 
 pytestmark = pytest.mark.benchmark
 
-THREADS = int(os.environ.get("RC_BENCH_THREADS", "1"))
 SHAPES = [(17, 6), (178, 2)]
 STEPS = 100
 ROUNDS = 15
@@ -46,14 +45,6 @@ SPEC = RewardSpec(
     constraint={"velocity": 1.0, "action": 1.0, "path": 1.0},
     w_c=0.5,
 )
-
-
-@pytest.fixture(autouse=True)
-def threads():
-    before = torch.get_num_threads()
-    torch.set_num_threads(THREADS)
-    yield
-    torch.set_num_threads(before)
 
 
 def spaces(obs_dim: int, act_dim: int) -> tuple[gym.spaces.Box, gym.spaces.Box]:

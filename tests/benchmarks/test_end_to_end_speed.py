@@ -15,34 +15,24 @@ the agents' speed target, RC >= 1.3x SB3, for both algorithms.
 from __future__ import annotations
 
 import json
-import os
 import tempfile
 from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 import pytest
-import torch
 
 import rc_envs  # noqa: F401  (registers the IDs)
 from rc_agents import rc_sac, rc_td3
 from rc_agents.runlog import read_metrics
+from tests.benchmarks.threads import THREADS, bench_threads  # noqa: F401  (autouse)
 
 pytestmark = pytest.mark.benchmark
 
 ENV = "rc_envs/cheetah-run-v0"
-THREADS = int(os.environ.get("RC_BENCH_THREADS", "1"))
 WARMUP, STEPS, ROUNDS = 1000, 4000, 3
 UPDATES = STEPS - WARMUP + 1000
 best: dict[tuple[str, str], float] = {}
-
-
-@pytest.fixture(autouse=True)
-def threads():
-    before = torch.get_num_threads()
-    torch.set_num_threads(THREADS)
-    yield
-    torch.set_num_threads(before)
 
 
 def ours(algo: str):
