@@ -504,13 +504,14 @@ def switch_cell(steps: list[float], seeds: int) -> str:
 
 def switch_table(groups: list[Group]) -> str | None:
     """Auto switch steps per algo, task and w_c (tab:autoswitch), or None without auto runs."""
-    sections = []
+    sections, with_paper = [], False
     for (algo, family), labels in partitions(groups).items():
         rc = [g for g in labels.groups if g.is_rc]
         if not rc:
             continue
         _, rc_name = ALGO_NAMES.get(algo, ("", algo))
         paper = paper_results.SWITCH_STEPS_K.get(algo, {}) if family == "dmc" else {}
+        with_paper = with_paper or bool(paper)
         w_cs = sorted({g.w_c for g in rc})
         header = ["task"]
         for w in w_cs:
@@ -536,8 +537,10 @@ def switch_table(groups: list[Group]) -> str | None:
         return None
     return (
         "Env step of the automatic switch to the full reward, mean ± std over the seeds that "
-        "switched; * = 3 of 4 seeds switched, † = 2 of 4, (k/n) otherwise. Paper: its switch-step "
-        "table (RC-TD3, DM Control).\n\n" + "\n".join(sections)
+        "switched; * = 3 of 4 seeds switched, † = 2 of 4, (k/n) otherwise."
+        + (" Paper: its switch-step table (DM Control)." if with_paper else "")
+        + "\n\n"
+        + "\n".join(sections)
     )
 
 
