@@ -210,3 +210,17 @@ def test_optimizers_are_torch_optimizers_in_checkpoints():
     fresh = make_agent("sac")
     fresh.load_state_dict(state)
     assert fresh.critic_opt.state_dict()["param_groups"] == state["critic_opt"]["param_groups"]
+
+
+@pytest.mark.parametrize("algo", ["td3", "sac"])
+def test_float64_action_bounds_train_in_float32(algo):
+    # a float64 Box (common in custom envs) must not turn the actor's outputs into float64
+    low, high = -np.ones(ACT), np.array([1.0, 3.0])
+    if algo == "td3":
+        agent = rc_td3.RCTD3(OBS, ACT, low, high, rc_td3.Args(gamma=0.9))
+    else:
+        agent = rc_sac.RCSAC(OBS, ACT, low, high, rc_sac.Args(gamma=0.9))
+    weights = RewardCurriculum(SPEC, mode="off").weights()
+    for _ in range(2):
+        agent.update(make_batch(), weights)
+    assert agent.act(np.zeros(OBS, np.float32)).dtype == np.float32
