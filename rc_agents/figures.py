@@ -208,10 +208,10 @@ def curve_figures(groups: list[Group], out_dir: Path) -> list[Path]:
 def family_figures(groups: list[Group], out_dir: Path) -> list[Path]:
     """Per task family outside DM Control (the paper's robot figure): a panel per metric, a line
     per algo and variant over the training w_c; ``<family>.png``."""
-    paths = []
+    paths, parts = [], partitions(groups)
     for family, title in FAMILY_TITLES.items():
         lines: dict[tuple, list[Group]] = defaultdict(list)
-        for (_, fam), labels in partitions(groups).items():
+        for (_, fam), labels in parts.items():
             if fam != family:
                 continue
             for g in labels.groups:

@@ -612,6 +612,15 @@ def weighted_sum_text(weights: dict[str, float]) -> str:
     return " + ".join(name if w == 1 else f"{w:g} {name}" for name, w in weights.items())
 
 
+def group_text(groups: list[Group], group: str) -> str:
+    """The spec group (``base`` or ``constraint``) of ``groups`` as a weighted sum; per task
+    (``task: ...; task: ...``) where the tasks' specs differ, as highway's and racetrack's do."""
+    per_task = {g.task: weighted_sum_text(g.spec.get(group, {})) for g in groups}
+    if len(set(per_task.values())) == 1:
+        return next(iter(per_task.values()))
+    return "; ".join(f"{task}: {text}" for task, text in sorted(per_task.items()))
+
+
 def family_table(groups: list[Group], family: str) -> str | None:
     """One task family per algo, variant and w_c: the return at the report weight, r_b, r_c and
     the success rate (for the robot, the paper's robot figure as numbers)."""
@@ -648,12 +657,11 @@ def family_table(groups: list[Group], family: str) -> str | None:
     header = ["task", "variant", "settings", "w_c", "seeds"]
     header += [name for name, _, _ in FAMILY_METRICS]
     header += ["normalised", "switch step [k]"]
-    spec = members[0].spec
     text = (
         f"Mean ± std over seeds of each run's means over its last {_window(members)} steps: the "
         f"return at the report weight w_c = {_report_w_c(members)}, r_b = the base group alone "
-        f"({weighted_sum_text(spec.get('base', {}))}), r_c = the constraint terms "
-        f"({weighted_sum_text(spec.get('constraint', {}))}, before w_c), the success rate.\n\n"
+        f"({group_text(members, 'base')}), r_c = the constraint terms "
+        f"({group_text(members, 'constraint')}, before w_c), the success rate.\n\n"
         + _table(header, rows)
     )
     if pooled:

@@ -458,3 +458,17 @@ def test_paper_switch_steps_match_the_latex(tex):
     for task, cells in rows:
         for w, (mean, std, _, mark) in zip((0.0, 0.5, 1.0), cells, strict=True):
             assert data[task][w] == (mean, std, seeds[mark]), (task, w)
+
+
+def test_family_caption_names_each_tasks_terms_where_the_specs_differ(tmp_path):
+    late = {"goal": 50.0, "progress": 40.0, "velocity": 100.0, "action": -20.0, "path": 10.0}
+    write_run(tmp_path, "a", env="MobileRobot", family="robot", late=late, total=300_000)
+    other = {**ROBOT_SPEC, "base": {"goal": 1.0}, "constraint": {"action": 1.0}}
+    d = write_run(tmp_path, "b", env="OtherRobot", family="robot", late=late, total=300_000)
+    config = json.loads((d / "config.json").read_text())
+    (d / "config.json").write_text(json.dumps({**config, "reward_spec": other}))
+    table = report.family_table(report.group_runs(report.load_runs(tmp_path)), "robot")
+    assert (
+        "r_b = the base group alone (MobileRobot: goal + 0.25 progress; OtherRobot: goal)" in table
+    )
+    assert "(MobileRobot: velocity + action + path; OtherRobot: action, before w_c)" in table
