@@ -8,14 +8,20 @@ the final checkpoint and summary included); SB3's is ``model.learn`` with ``trai
 ``gradient_steps=1000``. Both make the same ``UPDATES`` gradient steps: ours trains after every
 iteration from the one that reaches ``learning_starts`` on, SB3 only once ``num_timesteps`` exceeds
 its ``learning_starts``, so SB3 gets ``WARMUP - 1`` (checked on both sides). One round = ``STEPS``
-env steps; the best of ``ROUNDS`` counts. ``test_end_to_end_ratios`` reports RC / SB3 and asserts
-the agents' speed target, RC >= 1.3x SB3, for both algorithms.
+env steps. The two sides' rounds alternate, SB3 first and last (S R S R ... R S, ``ROUNDS`` RC
+rounds): the SB3 time of a round beside an RC round over that RC round's time is one paired ratio,
+and the median of the ``2 * ROUNDS`` paired ratios must meet the agents' speed target, RC >= 1.3x
+SB3, for both algorithms. Interleaving makes both sides see the same state of the machine: between
+separate runs of the benchmark SB3's time moved by 12 %, more than either side's rounds within one
+run. Results: ``.benchmarks/end_to_end_ratios.json`` and the benchmark's ``extra_info``.
 """
 
 from __future__ import annotations
 
 import json
+import statistics
 import tempfile
+import time
 from pathlib import Path
 
 import gymnasium as gym
@@ -30,9 +36,8 @@ from tests.benchmarks.threads import THREADS, bench_threads  # noqa: F401  (auto
 pytestmark = pytest.mark.benchmark
 
 ENV = "rc_envs/cheetah-run-v0"
-WARMUP, STEPS, ROUNDS = 1000, 4000, 3
+WARMUP, STEPS, ROUNDS = 1000, 4000, 4
 UPDATES = STEPS - WARMUP + 1000
-best: dict[tuple[str, str], float] = {}
 
 
 def ours(algo: str):
@@ -78,32 +83,55 @@ def sb3(algo: str):
     return run
 
 
-@pytest.mark.parametrize("impl", ["rc", "sb3"])
+def paired_ratios(sb3_s: list[float], rc_s: list[float]) -> list[float]:
+    """SB3 / RC time of every adjacent pair of the interleaved sequence S1 R1 S2 R2 ... Sn Rn S(n+1):
+    each RC round is compared with the SB3 round just before it and the one just after it, so
+    neither side always runs first and slow drift of the machine cancels out."""
+    if len(sb3_s) != len(rc_s) + 1:
+        raise ValueError(
+            f"need one more SB3 round than RC rounds, got {len(sb3_s)} and {len(rc_s)}"
+        )
+    return [s / r for s, r in zip(sb3_s[:-1], rc_s, strict=True)] + [
+        s / r for s, r in zip(sb3_s[1:], rc_s, strict=True)
+    ]
+
+
 @pytest.mark.parametrize("algo", ["td3", "sac"])
-def test_end_to_end_speed(benchmark, algo, impl):
-    fn = (ours if impl == "rc" else sb3)(algo)
+def test_end_to_end_speed(benchmark, algo):
+    """RC >= 1.3x SB3 end to end: the median SB3 / RC time over adjacent interleaved rounds."""
+    sb3_round, sb3_s = sb3(algo), []
+
+    def timed_sb3_round():  # pedantic's setup: runs before each timed RC round, untimed there
+        start = time.perf_counter()
+        sb3_round()
+        sb3_s.append(time.perf_counter() - start)
+
     benchmark.group = f"end to end {algo} {ENV}"
-    benchmark.pedantic(fn, rounds=ROUNDS, iterations=1)
-    if benchmark.stats is not None:  # None under --benchmark-disable
-        best[(algo, impl)] = benchmark.stats.stats.min
-
-
-def test_end_to_end_ratios():
-    """RC >= 1.3x SB3 end to end (run with the whole file)."""
-    if len(best) < 4:
-        pytest.skip("run the whole file: the ratios need every variant")
-    rows = {
-        algo: {
-            "env_steps_per_s": {
-                impl: round(STEPS / best[(algo, impl)], 1) for impl in ("rc", "sb3")
-            },
-            "vs_sb3": round(best[(algo, "sb3")] / best[(algo, "rc")], 2),
-        }
-        for algo in ("td3", "sac")
+    benchmark.pedantic(ours(algo), setup=timed_sb3_round, rounds=ROUNDS, iterations=1)
+    if benchmark.stats is None:  # --benchmark-disable: one untimed round, nothing to compare
+        return
+    timed_sb3_round()  # the closing SB3 round, so every RC round has an SB3 round on each side
+    rc_s = list(benchmark.stats.stats.data)
+    ratios = paired_ratios(sb3_s, rc_s)
+    row = {
+        "rc_s": [round(t, 2) for t in rc_s],
+        "sb3_s": [round(t, 2) for t in sb3_s],
+        "paired_ratios": [round(r, 3) for r in ratios],
+        "median_ratio": round(statistics.median(ratios), 3),
+        "best_of_ratio": round(min(sb3_s) / min(rc_s), 3),
+        "env_steps_per_s": {"rc": round(STEPS / min(rc_s), 1), "sb3": round(STEPS / min(sb3_s), 1)},
     }
-    out = Path(".benchmarks")
-    out.mkdir(exist_ok=True)
-    (out / "end_to_end_ratios.json").write_text(json.dumps({"threads": THREADS, **rows}, indent=2))
-    print(json.dumps(rows, indent=2))
-    for algo, row in rows.items():
-        assert row["vs_sb3"] >= 1.3, (algo, row)
+    benchmark.extra_info.update(row)
+    out = Path(".benchmarks") / "end_to_end_ratios.json"
+    out.parent.mkdir(exist_ok=True)
+    table = json.loads(out.read_text()) if out.exists() else {}
+    table.update({"threads": THREADS, algo: row})
+    out.write_text(json.dumps(table, indent=2))
+    print(json.dumps({algo: row}, indent=2))
+    assert row["median_ratio"] >= 1.3, (algo, row)
+
+
+def test_paired_ratios():
+    assert paired_ratios([3.0, 6.0], [2.0]) == [1.5, 3.0]
+    with pytest.raises(ValueError, match="one more SB3 round"):
+        paired_ratios([1.0], [1.0])
