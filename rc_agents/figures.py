@@ -6,12 +6,16 @@
   variant (baseline, RC, static switches, resets): the median over seeds with the interquartile
   band of the report-weight episode return as a running mean over the summary window (50k steps),
   and each seed's switch step as a dashed line;
+- ``terms_<algo>_<task>[__<settings>].png``: the mechanism behind the curves, a row per ``w_c``:
+  the base return r_b and the constraint return r_c (before ``w_c``) of every seed of the baseline
+  and of RC, as running means over the summary window, each RC seed's switch step dashed;
 - ``robot.png``, ``highway.png``, ``pusht.png``: a task family's return, r_b, r_c and success
   rate over ``w_c``, mean ± std.
 """
 
 from __future__ import annotations
 
+import math
 import re
 from collections import defaultdict
 from dataclasses import dataclass
@@ -25,6 +29,7 @@ from rc_agents.report import (
     FAMILY_METRICS,
     FAMILY_TITLES,
     Group,
+    Run,
     comparisons,
     partitions,
     variant_order,
@@ -205,6 +210,69 @@ def curve_figures(groups: list[Group], out_dir: Path) -> list[Path]:
     return paths
 
 
+TERM_PANELS = (("r_b: base return", "base"), ("r_c: constraint return (before w_c)", "constraint"))
+"""(panel title, spec group) of the term figures."""
+
+
+def seed_curve(run: Run, weights: dict[str, float], window: float) -> tuple[np.ndarray, np.ndarray]:
+    """``sum_k weights[k] * term_k`` per episode of ``run`` as a running mean over ``window``
+    steps on a grid over its budget: (steps, values), the grid points without episodes left out."""
+    episodes = sorted(run.metrics("episode"), key=lambda e: e["step"])
+    if not episodes:
+        return np.empty(0), np.empty(0)
+    steps = np.array([e["step"] for e in episodes], dtype=np.float64)
+    values = np.array(
+        [math.fsum(w * e.get(f"term/{k}", np.nan) for k, w in weights.items()) for e in episodes]
+    )
+    end = float(run.settings.get("total_timesteps") or steps[-1])
+    grid = np.linspace(end / CURVE_POINTS, end, CURVE_POINTS)
+    mean = running_mean(steps, values, grid, window)
+    keep = np.isfinite(mean)
+    return grid[keep], mean[keep]
+
+
+def term_figures(groups: list[Group], out_dir: Path) -> list[Path]:
+    """Per (algo, task, settings) with a baseline or an RC group whose spec names its base and
+    constraint terms: r_b and r_c per seed over training, a row of two panels per ``w_c``."""
+    paths = []
+    for (algo, _), labels in partitions(groups).items():
+        figs: dict[tuple[str, str], list[Group]] = defaultdict(list)
+        for g in labels.groups:
+            if (g.is_baseline or g.is_rc) and g.spec.get("base") and g.spec.get("constraint"):
+                figs[(g.env_id, labels.context(g))].append(g)
+        for (_, context), members in sorted(figs.items(), key=lambda kv: kv[0]):
+            w_cs = sorted({g.w_c for g in members})
+            fig, axes = _grid(len(TERM_PANELS) * len(w_cs), width=4.6, cols=len(TERM_PANELS))
+            task = members[0].task
+            for row, w in enumerate(w_cs):
+                panel = sorted((g for g in members if g.w_c == w), key=variant_order)
+                for col, (title, group_name) in enumerate(TERM_PANELS):
+                    ax, color = axes[row * len(TERM_PANELS) + col], 0
+                    for g in panel:
+                        window = float(g.settings.get("summary_window", 50_000))
+                        for run in sorted(g.runs, key=lambda r: r.seed or 0):
+                            steps, values = seed_curve(run, g.spec[group_name], window)
+                            c = f"C{color % 10}"
+                            color += 1
+                            label = f"{labels.variant(g)} s{run.seed}"
+                            ax.plot(steps / 1000, values, color=c, lw=1.1, label=label)
+                            switch = run.summary.get("switch_step")
+                            if switch is not None:
+                                ax.axvline(switch / 1000, color=c, ls="--", lw=0.8, alpha=0.8)
+                    ax.set_title(f"{title}, w_c = {w:g}", fontsize=9)
+                    ax.set_xlabel("env steps [k]", fontsize=8)
+                    ax.grid(alpha=0.3)
+                axes[row * len(TERM_PANELS)].set_ylabel("per episode, running mean", fontsize=8)
+                axes[row * len(TERM_PANELS)].legend(
+                    fontsize=6, title="variant, seed\ndashed: switch step", title_fontsize=6
+                )
+            what = f"{algo} {task}" + (f" ({context})" if context else "")
+            fig.suptitle(f"{what}: the reward's two parts per seed", fontsize=10)
+            name = f"terms_{algo}_{task}" + (f"__{_slug(context)}" if context else "")
+            paths.append(_save(fig, out_dir / f"{_slug(name)}.png"))
+    return paths
+
+
 def family_figures(groups: list[Group], out_dir: Path) -> list[Path]:
     """Per task family outside DM Control (the paper's robot figure): a panel per metric, a line
     per algo and variant over the training w_c; ``<family>.png``."""
@@ -245,5 +313,6 @@ def draw_all(groups: list[Group], out_dir: Path) -> list[Path]:
     return (
         scatter_figures(groups, out_dir)
         + curve_figures(groups, out_dir)
+        + term_figures(groups, out_dir)
         + family_figures(groups, out_dir)
     )

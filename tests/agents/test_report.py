@@ -250,6 +250,31 @@ def test_curve_median_and_interquartile_band_over_seeds(tmp_path):
     assert c.switches == (10_000, 20_000, 30_000, 40_000)
 
 
+def test_seed_curve_weighs_the_terms_of_each_episode(tmp_path):
+    # episodes every 10k steps: zero terms until T - 50k, the late terms after it
+    write_run(tmp_path, "r", family="robot", env="MobileRobot", w_c=0.5,
+              late={"goal": 40.0, "progress": 8.0, "velocity": -1.0, "action": -2.0,
+                    "path": -3.0})  # fmt: skip
+    run = report.load_runs(tmp_path)[0]
+    steps, r_b = figures.seed_curve(run, run.spec["base"], 50_000)
+    _, r_c = figures.seed_curve(run, run.spec["constraint"], 50_000)
+    assert (
+        steps[0] == 10_000 and steps[-1] == 200_000
+    )  # the grid points before any episode: left out
+    assert r_b[-1] == pytest.approx(40.0 + 0.25 * 8.0) and r_c[-1] == pytest.approx(-6.0)
+    assert r_b[0] == 0.0 and r_c[0] == 0.0
+
+
+def test_term_figures_draw_baseline_and_rc_only(tmp_path):
+    for curriculum, reset in (("auto", "none"), ("off", "none"), ("auto", "weights")):
+        write_run(tmp_path, f"{curriculum}_{reset}", curriculum=curriculum, reset=reset,
+                  switched_at=100_000 if curriculum == "auto" else None)  # fmt: skip
+    groups = report.group_runs(report.load_runs(tmp_path))
+    paths = figures.term_figures(groups, tmp_path / "figs")
+    assert [p.name for p in paths] == ["terms_rc_td3_finger-spin.png"]
+    assert paths[0].read_bytes()[:4] == b"\x89PNG"
+
+
 def test_switch_table_marks_seeds_that_switched(tmp_path):
     cases = {"finger-spin": [100_000, 120_000, 140_000, 160_000],
              "walker-run": [300_000, 200_000, None, 250_000],
@@ -331,6 +356,8 @@ def test_main_writes_tables_figures_and_report(tmp_path, capsys):
     assert pngs == [
         "curves_rc_td3_MobileRobot.png", "curves_rc_td3_finger-spin.png",
         "curves_rc_td3_walker-run.png", "robot.png", "scatter_rc_td3_dmc.png",
+        "terms_rc_td3_MobileRobot.png", "terms_rc_td3_finger-spin.png",
+        "terms_rc_td3_walker-run.png",
     ]  # fmt: skip
     for png in pngs:
         data = (out / "figures" / png).read_bytes()
