@@ -232,6 +232,12 @@ class Group:
         return fn
 
 
+def _seed_order(run: Run) -> tuple:
+    """Integer seeds in numeric order (2 before 10), then any other seed, then the path."""
+    numeric = isinstance(run.seed, int)
+    return (not numeric, run.seed if numeric else 0, _key(run.seed), str(run.path))
+
+
 def group_runs(runs: Iterable[Run]) -> list[Group]:
     """Runs grouped by everything but the seed, sorted by algo, family and settings."""
     groups: dict[tuple, list[Run]] = defaultdict(list)
@@ -239,7 +245,7 @@ def group_runs(runs: Iterable[Run]) -> list[Group]:
         groups[(run.algo, run.family, _key(run.settings))].append(run)
     out = []
     for (algo, family, _), members in groups.items():
-        members.sort(key=lambda r: (_key(r.seed), str(r.path)))
+        members.sort(key=_seed_order)
         out.append(Group(algo, family, members[0].settings, tuple(members)))
     return sorted(out, key=lambda g: (g.algo, str(g.family), g.env_id, _key(g.settings)))
 
@@ -720,9 +726,11 @@ def aggregate_table(groups: list[Group], reps: int, seed: int) -> str | None:
     header += ["IQM baseline", "IQM RC", "P(RC > baseline)"]
     return (
         "Over tasks, on normalised returns at the report weight (0 worst, 1 best; see "
-        "docs/report.md): interquartile mean of all runs and the probability that RC beats the "
+        "docs/report.md): interquartile mean of the runs and the probability that RC beats the "
         f"baseline on a task, with 95% stratified-bootstrap CIs ({reps} replicates, seed {seed}) "
-        "[rliable].\n\n" + _table(header, rows)
+        "[rliable]. The bootstrap takes one number of runs per task: where the tasks have "
+        "different seed counts, each task contributes its lowest-numbered seeds up to the "
+        "smallest count (the *seeds* column).\n\n" + _table(header, rows)
     )
 
 

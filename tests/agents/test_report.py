@@ -275,6 +275,13 @@ def test_term_figures_draw_baseline_and_rc_only(tmp_path):
     assert paths[0].read_bytes()[:4] == b"\x89PNG"
 
 
+def test_groups_order_their_runs_by_seed_numerically(tmp_path):
+    for seed in (10, 2, 1):
+        write_run(tmp_path, f"s{seed}", seed=seed)
+    (group,) = report.group_runs(report.load_runs(tmp_path))
+    assert [r.seed for r in group.runs] == [1, 2, 10]
+
+
 def test_switch_table_marks_seeds_that_switched(tmp_path):
     cases = {"finger-spin": [100_000, 120_000, 140_000, 160_000],
              "walker-run": [300_000, 200_000, None, 250_000],
