@@ -12,6 +12,7 @@ Reads every run directory below the runs folder that has ``config.json`` and ``s
 - ``tables/robot.md``, ``tables/highway.md``, ``tables/pusht.md``: a task family's return, r_b,
   r_c and success rate per ``w_c``;
 - ``tables/all_configs.md``: every configuration (static switches, reset ablations, ...);
+- ``tables/runs.md``: every run, one row a seed (return, r_b, r_c, success rate, switch step);
 - ``tables/aggregate.md``: rliable's IQM and probability of improvement over tasks (needs the
   ``report`` extra);
 - ``figures/*.png`` and ``report.md``, which holds the tables and links the figures.
@@ -584,6 +585,50 @@ def all_configs_table(groups: list[Group]) -> str:
     )
 
 
+def runs_table(groups: list[Group]) -> str:
+    """Every run, one row each, in the order of the configurations table: the per-seed numbers
+    behind its means (the success rate where the runs report one)."""
+    with_success = any(
+        r.summary.get("success_rate_last") is not None for g in groups for r in g.runs
+    )
+    rows = []
+    for _, labels in partitions(groups).items():
+        for g in sorted(
+            labels.groups,
+            key=lambda g: (g.env_id, labels.context(g), g.w_c, variant_order(g), labels.variant(g)),
+        ):
+            for run in g.runs:
+                switch = run.summary.get("switch_step")
+                row = [
+                    g.algo,
+                    g.task,
+                    labels.context(g) or MISSING,
+                    f"{g.w_c:g}",
+                    labels.variant(g),
+                    MISSING if run.seed is None else str(run.seed),
+                    *(
+                        MISSING if v is None else num(v, 1)
+                        for v in (
+                            run.summary.get("return_report_last"),
+                            base_return(run),
+                            constraint_return(run),
+                        )
+                    ),
+                ]
+                if with_success:
+                    rate = run.summary.get("success_rate_last")
+                    row.append(MISSING if rate is None else num(rate, 3))
+                row.append(MISSING if switch is None else num(switch / 1000, 1))
+                rows.append(row)
+    header = ["algo", "task", "settings", "w_c", "variant", "seed", "return (report w_c)", "r_b"]
+    header += ["r_c"] + (["success rate"] if with_success else []) + ["switch step [k]"]
+    return (
+        f"Every run (one row each): its means over the episodes that ended in its last {_window(groups)} "
+        f"steps; r_b and r_c are the base and constraint returns (r_c before w_c).\n\n"
+        + _table(header, rows)
+    )
+
+
 def constraint_return(run: Run) -> float | None:
     """``r_c = sum_k constraint[k] * term_k`` of the last-window means (before ``w_c``)."""
     return _weighted(run, run.spec.get("constraint", {}))
@@ -762,7 +807,7 @@ class ReportArgs:
     (default: its summary.json, the last 50k steps unless the run set --summary-window)."""
 
 
-TABLES = ("td3_dm", "sac_dm", "switch_steps", *FAMILY_TITLES, "aggregate", "all_configs")
+TABLES = ("td3_dm", "sac_dm", "switch_steps", *FAMILY_TITLES, "aggregate", "all_configs", "runs")
 TITLES = {
     "td3_dm": "RC-TD3 vs TD3 on DM Control",
     "sac_dm": "RC-SAC vs SAC on DM Control",
@@ -770,6 +815,7 @@ TITLES = {
     **FAMILY_TITLES,
     "aggregate": "Aggregate over tasks",
     "all_configs": "All configurations",
+    "runs": "Every run",
 }
 
 
@@ -788,6 +834,7 @@ def tables(groups: list[Group], args: ReportArgs) -> dict[str, str]:
     else:
         out["aggregate"] = aggregate_table(groups, args.bootstrap_reps, args.bootstrap_seed)
     out["all_configs"] = all_configs_table(groups)
+    out["runs"] = runs_table(groups)
     return {k: v for k, v in out.items() if v is not None}
 
 

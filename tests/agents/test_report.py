@@ -282,6 +282,26 @@ def test_groups_order_their_runs_by_seed_numerically(tmp_path):
     assert [r.seed for r in group.runs] == [1, 2, 10]
 
 
+def test_runs_table_has_a_row_per_seed(tmp_path):
+    write_run(tmp_path, "rc1", seed=1, switched_at=100_000, late={"task": 500.0, "action": -120.0})
+    write_run(tmp_path, "rc2", seed=2, late={"task": 300.0, "action": -50.0})
+    write_run(tmp_path, "td3", seed=1, curriculum="off", late={"task": 0.0, "action": -80.0})
+    text = report.runs_table(report.group_runs(report.load_runs(tmp_path)))
+    rows = [line for line in text.splitlines() if line.startswith("| rc_td3")]
+    assert rows == [
+        "| rc_td3 | finger-spin | – | 1 | TD3 | 1 | -80.0 | 0.0 | -80.0 | – |",
+        "| rc_td3 | finger-spin | – | 1 | RC-TD3 | 1 | 380.0 | 500.0 | -120.0 | 100.0 |",
+        "| rc_td3 | finger-spin | – | 1 | RC-TD3 | 2 | 250.0 | 300.0 | -50.0 | – |",
+    ]
+    assert "success rate" not in text and "last 50k steps" in text
+    write_run(tmp_path / "robot", "r", env="MobileRobot", family="robot", w_c=0.5, success=True,
+              late={"goal": 10.0, "progress": 4.0, "velocity": -1.0, "action": -1.0,
+                    "path": -2.0})  # fmt: skip
+    text = report.runs_table(report.group_runs(report.load_runs(tmp_path / "robot")))
+    assert "| success rate |" in text
+    assert "| 0.5 | RC-TD3 | 1 | 10.6 | 11.0 | -4.0 | 1.000 | – |"  # report w_c 0.1 in text
+
+
 def test_switch_table_marks_seeds_that_switched(tmp_path):
     cases = {"finger-spin": [100_000, 120_000, 140_000, 160_000],
              "walker-run": [300_000, 200_000, None, 250_000],
