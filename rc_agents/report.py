@@ -29,7 +29,7 @@ import gzip
 import json
 import math
 from collections import defaultdict
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Annotated, Any
@@ -551,31 +551,38 @@ def switch_table(groups: list[Group]) -> str | None:
     )
 
 
-def all_configs_table(groups: list[Group]) -> str:
-    """Every configuration, one row each (static switches, resets, budgets, env kwargs...)."""
-    rows = []
-    for _, labels in partitions(groups).items():
+def configurations(groups: list[Group]) -> Iterator[tuple[Labels, Group]]:
+    """Every group with its partition's labels, in the order of the configuration tables: by
+    algo and family, then task, settings, ``w_c`` and variant."""
+    for labels in partitions(groups).values():
         for g in sorted(
             labels.groups,
             key=lambda g: (g.env_id, labels.context(g), g.w_c, variant_order(g), labels.variant(g)),
         ):
-            norm = g.normalised()
-            switched = g.switch_steps()
-            rows.append(
-                [
-                    g.algo,
-                    g.task,
-                    labels.context(g) or MISSING,
-                    f"{g.w_c:g}",
-                    labels.variant(g),
-                    str(len(g.runs)),
-                    cell(g.stat("return_report_last"), 1),
-                    cell(g.stat("return_base_last"), 1),
-                    cell(g.stat(norm), 3) if norm else MISSING,
-                    MISSING if g.is_baseline else f"{len(switched)}/{len(g.runs)}",
-                    cell(Stat.of(s / 1000 for s in switched), 1),
-                ]
-            )
+            yield labels, g
+
+
+def all_configs_table(groups: list[Group]) -> str:
+    """Every configuration, one row each (static switches, resets, budgets, env kwargs...)."""
+    rows = []
+    for labels, g in configurations(groups):
+        norm = g.normalised()
+        switched = g.switch_steps()
+        rows.append(
+            [
+                g.algo,
+                g.task,
+                labels.context(g) or MISSING,
+                f"{g.w_c:g}",
+                labels.variant(g),
+                str(len(g.runs)),
+                cell(g.stat("return_report_last"), 1),
+                cell(g.stat("return_base_last"), 1),
+                cell(g.stat(norm), 3) if norm else MISSING,
+                MISSING if g.is_baseline else f"{len(switched)}/{len(g.runs)}",
+                cell(Stat.of(s / 1000 for s in switched), 1),
+            ]
+        )
     header = ["algo", "task", "settings", "w_c", "variant", "seeds", "return (report w_c)"]
     header += ["base return", "normalised", "switched", "switch step [k]"]
     return (
@@ -592,34 +599,30 @@ def runs_table(groups: list[Group]) -> str:
         r.summary.get("success_rate_last") is not None for g in groups for r in g.runs
     )
     rows = []
-    for _, labels in partitions(groups).items():
-        for g in sorted(
-            labels.groups,
-            key=lambda g: (g.env_id, labels.context(g), g.w_c, variant_order(g), labels.variant(g)),
-        ):
-            for run in g.runs:
-                switch = run.summary.get("switch_step")
-                row = [
-                    g.algo,
-                    g.task,
-                    labels.context(g) or MISSING,
-                    f"{g.w_c:g}",
-                    labels.variant(g),
-                    MISSING if run.seed is None else str(run.seed),
-                    *(
-                        MISSING if v is None else num(v, 1)
-                        for v in (
-                            run.summary.get("return_report_last"),
-                            base_return(run),
-                            constraint_return(run),
-                        )
-                    ),
-                ]
-                if with_success:
-                    rate = run.summary.get("success_rate_last")
-                    row.append(MISSING if rate is None else num(rate, 3))
-                row.append(MISSING if switch is None else num(switch / 1000, 1))
-                rows.append(row)
+    for labels, g in configurations(groups):
+        for run in g.runs:
+            switch = run.summary.get("switch_step")
+            row = [
+                g.algo,
+                g.task,
+                labels.context(g) or MISSING,
+                f"{g.w_c:g}",
+                labels.variant(g),
+                MISSING if run.seed is None else str(run.seed),
+                *(
+                    MISSING if v is None else num(v, 1)
+                    for v in (
+                        run.summary.get("return_report_last"),
+                        base_return(run),
+                        constraint_return(run),
+                    )
+                ),
+            ]
+            if with_success:
+                rate = run.summary.get("success_rate_last")
+                row.append(MISSING if rate is None else num(rate, 3))
+            row.append(MISSING if switch is None else num(switch / 1000, 1))
+            rows.append(row)
     header = ["algo", "task", "settings", "w_c", "variant", "seed", "return (report w_c)", "r_b"]
     header += ["r_c"] + (["success rate"] if with_success else []) + ["switch step [k]"]
     return (
