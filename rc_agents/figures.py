@@ -214,21 +214,30 @@ TERM_PANELS = (("r_b: base return", "base"), ("r_c: constraint return (before w_
 """(panel title, spec group) of the term figures."""
 
 
-def seed_curve(run: Run, weights: dict[str, float], window: float) -> tuple[np.ndarray, np.ndarray]:
-    """``sum_k weights[k] * term_k`` per episode of ``run`` as a running mean over ``window``
-    steps on a grid over its budget: (steps, values), the grid points without episodes left out."""
+def seed_curves(
+    run: Run, weight_sets: list[dict[str, float]], window: float
+) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Per ``weights`` of ``weight_sets``: ``sum_k weights[k] * term_k`` per episode of ``run`` as a
+    running mean over ``window`` steps on a grid over its budget, as (steps, values) with the grid
+    points without episodes left out. The run's episodes are read once for all sets."""
     episodes = sorted(run.metrics("episode"), key=lambda e: e["step"])
     if not episodes:
-        return np.empty(0), np.empty(0)
+        return [(np.empty(0), np.empty(0)) for _ in weight_sets]
     steps = np.array([e["step"] for e in episodes], dtype=np.float64)
-    values = np.array(
-        [math.fsum(w * e.get(f"term/{k}", np.nan) for k, w in weights.items()) for e in episodes]
-    )
     end = float(run.settings.get("total_timesteps") or steps[-1])
     grid = np.linspace(end / CURVE_POINTS, end, CURVE_POINTS)
-    mean = running_mean(steps, values, grid, window)
-    keep = np.isfinite(mean)
-    return grid[keep], mean[keep]
+    curves = []
+    for weights in weight_sets:
+        values = np.array(
+            [
+                math.fsum(w * e.get(f"term/{k}", np.nan) for k, w in weights.items())
+                for e in episodes
+            ]
+        )
+        mean = running_mean(steps, values, grid, window)
+        keep = np.isfinite(mean)
+        curves.append((grid[keep], mean[keep]))
+    return curves
 
 
 def term_figures(groups: list[Group], out_dir: Path) -> list[Path]:
@@ -242,28 +251,38 @@ def term_figures(groups: list[Group], out_dir: Path) -> list[Path]:
                 figs[(g.env_id, labels.context(g))].append(g)
         for (_, context), members in sorted(figs.items(), key=lambda kv: kv[0]):
             w_cs = sorted({g.w_c for g in members})
-            fig, axes = _grid(len(TERM_PANELS) * len(w_cs), width=4.6, cols=len(TERM_PANELS))
+            cols = len(TERM_PANELS)
+            fig, axes = _grid(cols * len(w_cs), width=4.6, cols=cols)
             task = members[0].task
             for row, w in enumerate(w_cs):
-                panel = sorted((g for g in members if g.w_c == w), key=variant_order)
-                for col, (title, group_name) in enumerate(TERM_PANELS):
-                    ax, color = axes[row * len(TERM_PANELS) + col], 0
-                    for g in panel:
-                        window = float(g.settings.get("summary_window", 50_000))
-                        for run in sorted(g.runs, key=lambda r: r.seed or 0):
-                            steps, values = seed_curve(run, g.spec[group_name], window)
-                            c = f"C{color % 10}"
-                            color += 1
-                            label = f"{labels.variant(g)} s{run.seed}"
-                            ax.plot(steps / 1000, values, color=c, lw=1.1, label=label)
-                            switch = run.summary.get("switch_step")
-                            if switch is not None:
-                                ax.axvline(switch / 1000, color=c, ls="--", lw=0.8, alpha=0.8)
+                row_axes = axes[row * cols : (row + 1) * cols]
+                runs = [
+                    (g, run)
+                    for g in sorted((g for g in members if g.w_c == w), key=variant_order)
+                    for run in g.runs  # group_runs orders them by seed
+                ]
+                for color, (g, run) in enumerate(runs):
+                    window = float(g.settings.get("summary_window", 50_000))
+                    weight_sets = [g.spec[group_name] for _, group_name in TERM_PANELS]
+                    c, switch = f"C{color % 10}", run.summary.get("switch_step")
+                    for ax, (steps, values) in zip(
+                        row_axes, seed_curves(run, weight_sets, window), strict=True
+                    ):
+                        ax.plot(
+                            steps / 1000,
+                            values,
+                            color=c,
+                            lw=1.1,
+                            label=f"{labels.variant(g)} s{run.seed}",
+                        )
+                        if switch is not None:
+                            ax.axvline(switch / 1000, color=c, ls="--", lw=0.8, alpha=0.8)
+                for ax, (title, _) in zip(row_axes, TERM_PANELS, strict=True):
                     ax.set_title(f"{title}, w_c = {w:g}", fontsize=9)
                     ax.set_xlabel("env steps [k]", fontsize=8)
                     ax.grid(alpha=0.3)
-                axes[row * len(TERM_PANELS)].set_ylabel("per episode, running mean", fontsize=8)
-                axes[row * len(TERM_PANELS)].legend(
+                row_axes[0].set_ylabel("per episode, running mean", fontsize=8)
+                row_axes[0].legend(
                     fontsize=6, title="variant, seed\ndashed: switch step", title_fontsize=6
                 )
             what = f"{algo} {task}" + (f" ({context})" if context else "")

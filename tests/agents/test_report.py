@@ -256,8 +256,10 @@ def test_seed_curve_weighs_the_terms_of_each_episode(tmp_path):
               late={"goal": 40.0, "progress": 8.0, "velocity": -1.0, "action": -2.0,
                     "path": -3.0})  # fmt: skip
     run = report.load_runs(tmp_path)[0]
-    steps, r_b = figures.seed_curve(run, run.spec["base"], 50_000)
-    _, r_c = figures.seed_curve(run, run.spec["constraint"], 50_000)
+    (steps, r_b), (steps_c, r_c) = figures.seed_curves(
+        run, [run.spec["base"], run.spec["constraint"]], 50_000
+    )
+    assert np.array_equal(steps, steps_c)
     assert (
         steps[0] == 10_000 and steps[-1] == 200_000
     )  # the grid points before any episode: left out
