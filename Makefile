@@ -37,7 +37,8 @@ bench: venv
 	$(PY) -m pytest -q -m benchmark tests/benchmarks --benchmark-columns=mean,stddev,ops,rounds
 
 # The published results: tables, figures and report.md from the committed runs in docs/results/runs
-# and docs/results/highway/runs (with the flags tests/test_results.py regenerates them with).
+# and docs/results/highway/runs. tests/test_results.py reads these commands and checks that they
+# regenerate the committed tables.
 results: venv
 	$(PY) -m rc_agents.report docs/results/runs --out docs/results
 	$(PY) -m rc_agents.report docs/results/highway/runs --out docs/results/highway --window 10000

@@ -3,23 +3,44 @@ committed tables, and the folder's README.md quotes them as they are and shows e
 
 from __future__ import annotations
 
+import dataclasses
+import shlex
 from pathlib import Path
 
 import pytest
+import tyro
 
 from rc_agents import report
 
-RESULTS = Path(__file__).resolve().parents[1] / "docs" / "results"
-FOLDERS = {
-    "reproduction": (RESULTS, {}),
-    "highway": (RESULTS / "highway", {"window": 10_000}),
-}
-"""results folder -> (path, the report flags it is drawn with; the Makefile's `results` target)."""
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "docs" / "results"
+
+
+def makefile_report_commands() -> dict[str, report.ReportArgs]:
+    """The ``rc_agents.report`` commands of the Makefile's ``results`` target, by results folder
+    (relative to docs/results): the one place that says how each folder is drawn."""
+    lines = (ROOT / "Makefile").read_text(encoding="utf-8").split("\n")
+    recipe = lines[lines.index("results: venv") + 1 :]
+    recipe = recipe[: next(i for i, line in enumerate(recipe) if not line.startswith("\t"))]
+    commands = {}
+    for line in recipe:
+        argv = shlex.split(line.split("-m rc_agents.report", 1)[1])
+        args = tyro.cli(report.ReportArgs, args=argv)
+        commands[str(Path(args.out).relative_to("docs/results"))] = args
+    return commands
+
+
+FOLDERS = makefile_report_commands()
+
+
+def test_the_results_target_draws_every_results_folder():
+    readmes = {str(p.parent.relative_to(RESULTS)) for p in RESULTS.glob("**/README.md")}
+    assert sorted(FOLDERS) == sorted(readmes)
 
 
 @pytest.fixture(params=sorted(FOLDERS))
-def folder(request) -> tuple[Path, dict]:
-    return FOLDERS[request.param]
+def folder(request) -> tuple[Path, report.ReportArgs]:
+    return RESULTS / request.param, FOLDERS[request.param]
 
 
 def test_published_runs_have_config_summary_and_metrics_only(folder):
@@ -33,8 +54,10 @@ def test_published_runs_have_config_summary_and_metrics_only(folder):
 
 
 def test_committed_tables_regenerate_byte_for_byte(folder, tmp_path):
-    root, flags = folder
-    args = report.ReportArgs(runs=str(root / "runs"), out=str(tmp_path), figures=False, **flags)
+    root, command = folder
+    args = dataclasses.replace(
+        command, runs=str(ROOT / command.runs), out=str(tmp_path), figures=False
+    )
     report.main(args)
     committed = sorted(p.name for p in (root / "tables").glob("*.md"))
     assert committed == sorted(p.name for p in (tmp_path / "tables").glob("*.md"))
