@@ -9,6 +9,8 @@
 - ``terms_<algo>_<task>[__<settings>].png``: the mechanism behind the curves, a row per ``w_c``:
   the base return r_b and the constraint return r_c (before ``w_c``) of every seed of the baseline
   and of RC, as running means over the summary window, each RC seed's switch step dashed;
+- ``switch_<algo>_<task>[__<settings>].png``: the auto switch rule at work, a panel per ``w_c``: the
+  fit loss J_{pi,Q} of every auto-switch seed per iteration, its threshold Gamma_CR and switch step;
 - ``robot.png``, ``highway.png``, ``pusht.png``: a task family's return, r_b, r_c and success
   rate over ``w_c``, mean ± std.
 """
@@ -292,6 +294,62 @@ def term_figures(groups: list[Group], out_dir: Path) -> list[Path]:
     return paths
 
 
+def fit_loss_curve(run: Run) -> tuple[np.ndarray, np.ndarray]:
+    """The fit loss ``J_{pi,Q}`` the switch rule checks, per iteration of ``run``: (steps, values),
+    the warm-up's iterations without actor updates left out."""
+    points = [(r["step"], r["fit_loss"]) for r in run.metrics("iteration")]
+    points = sorted((s, v) for s, v in points if v is not None)
+    if not points:
+        return np.empty(0), np.empty(0)
+    steps, values = zip(*points, strict=True)
+    return np.array(steps, dtype=np.float64), np.array(values, dtype=np.float64)
+
+
+def switch_figures(groups: list[Group], out_dir: Path) -> list[Path]:
+    """Per (algo, task, settings) with auto-switch groups: the fit loss of every seed against its
+    threshold Gamma_CR, each seed's switch step dashed, a panel per ``w_c`` (Sec. III-C)."""
+    paths = []
+    for (algo, _), labels in partitions(groups).items():
+        figs: dict[tuple[str, str], list[Group]] = defaultdict(list)
+        for g in labels.groups:
+            if g.curriculum == "auto":
+                figs[(g.env_id, labels.context(g))].append(g)
+        for (_, context), members in sorted(figs.items(), key=lambda kv: kv[0]):
+            curves = {id(r): fit_loss_curve(r) for g in members for r in g.runs}
+            w_cs = sorted({g.w_c for g in members})
+            fig, axes = _grid(len(w_cs), width=4.6)
+            task = members[0].task
+            for ax, w in zip(axes, w_cs, strict=True):
+                panel = sorted(
+                    (g for g in members if g.w_c == w),
+                    key=lambda g: (variant_order(g), labels.variant(g)),
+                )
+                runs = [(g, run) for g in panel for run in g.runs]
+                for color, (g, run) in enumerate(runs):
+                    steps, values = curves[id(run)]
+                    c, label = f"C{color % 10}", f"{labels.variant(g)} s{run.seed}"
+                    ax.plot(steps / 1000, values, color=c, lw=1.0, label=label)
+                    if run.summary.get("switch_step") is not None:
+                        ax.axvline(run.summary["switch_step"] / 1000, color=c, ls="--", lw=0.8)
+                rules = {
+                    (g.settings.get("switch_threshold"), g.settings.get("switch_patience"))
+                    for g in panel
+                }
+                for threshold, patience in sorted(r for r in rules if r[0] is not None):
+                    label = f"Γ = {threshold:g}, m = {patience}"
+                    ax.axhline(threshold, color="k", ls=":", lw=1.0, label=label)
+                ax.set_title(f"w_c = {w:g}", fontsize=10)
+                ax.set_xlabel("env steps [k]", fontsize=8)
+                ax.set_ylabel("fit loss J = −Q(s, π(s)), per iteration", fontsize=8)
+                ax.legend(fontsize=6, title="variant, seed\ndashed: switch step", title_fontsize=6)
+                ax.grid(alpha=0.3)
+            what = f"{algo} {task}" + (f" ({context})" if context else "")
+            fig.suptitle(f"{what}: the switch rule's fit loss", fontsize=10)
+            name = f"switch_{algo}_{task}" + (f"__{_slug(context)}" if context else "")
+            paths.append(_save(fig, out_dir / f"{_slug(name)}.png"))
+    return paths
+
+
 def family_figures(groups: list[Group], out_dir: Path) -> list[Path]:
     """Per task family outside DM Control (the paper's robot figure): a panel per metric, a line
     per algo and variant over the training w_c; ``<family>.png``."""
@@ -333,5 +391,6 @@ def draw_all(groups: list[Group], out_dir: Path) -> list[Path]:
         scatter_figures(groups, out_dir)
         + curve_figures(groups, out_dir)
         + term_figures(groups, out_dir)
+        + switch_figures(groups, out_dir)
         + family_figures(groups, out_dir)
     )

@@ -277,6 +277,32 @@ def test_term_figures_draw_baseline_and_rc_only(tmp_path):
     assert paths[0].read_bytes()[:4] == b"\x89PNG"
 
 
+def test_fit_loss_curve_leaves_out_the_warm_up(tmp_path):
+    d = write_run(tmp_path, "r", total=50_000)
+    warm_up = [{"kind": "iteration", "step": s, "phase": 0, "fit_loss": None} for s in (1000, 2000)]
+    lines = (d / "metrics.jsonl").read_text()
+    (d / "metrics.jsonl").write_text("".join(json.dumps(r) + "\n" for r in warm_up) + lines)
+    steps, values = figures.fit_loss_curve(report.load_runs(tmp_path)[0])
+    assert steps.tolist() == [10_000, 20_000, 30_000, 40_000, 50_000]
+    assert values.tolist() == [-1.0] * 5
+
+
+def test_switch_figures_draw_the_auto_switch_groups_only(tmp_path):
+    for curriculum, reset, step in (
+        ("auto", "none", None),
+        ("auto", "weights", None),
+        ("off", "none", None),
+        ("static", "none", 50_000),
+    ):
+        write_run(tmp_path, f"{curriculum}_{reset}", curriculum=curriculum, reset=reset,
+                  static_step=step, switched_at=50_000 if curriculum != "off" else None)  # fmt: skip
+    write_run(tmp_path, "other_task_off", env="walker-run", curriculum="off")
+    groups = report.group_runs(report.load_runs(tmp_path))
+    paths = figures.switch_figures(groups, tmp_path / "figs")
+    assert [p.name for p in paths] == ["switch_rc_td3_finger-spin.png"]
+    assert paths[0].read_bytes()[:4] == b"\x89PNG"
+
+
 def test_groups_order_their_runs_by_seed_numerically(tmp_path):
     for seed in (10, 2, 1):
         write_run(tmp_path, f"s{seed}", seed=seed)
@@ -385,8 +411,9 @@ def test_main_writes_tables_figures_and_report(tmp_path, capsys):
     assert pngs == [
         "curves_rc_td3_MobileRobot.png", "curves_rc_td3_finger-spin.png",
         "curves_rc_td3_walker-run.png", "robot.png", "scatter_rc_td3_dmc.png",
-        "terms_rc_td3_MobileRobot.png", "terms_rc_td3_finger-spin.png",
-        "terms_rc_td3_walker-run.png",
+        "switch_rc_td3_MobileRobot.png", "switch_rc_td3_finger-spin.png",
+        "switch_rc_td3_walker-run.png", "terms_rc_td3_MobileRobot.png",
+        "terms_rc_td3_finger-spin.png", "terms_rc_td3_walker-run.png",
     ]  # fmt: skip
     for png in pngs:
         data = (out / "figures" / png).read_bytes()
