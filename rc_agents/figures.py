@@ -340,7 +340,7 @@ def switch_figures(groups: list[Group], out_dir: Path) -> list[Path]:
                     ax.axhline(threshold, color="k", ls=":", lw=1.0, label=label)
                 ax.set_title(f"w_c = {w:g}", fontsize=10)
                 ax.set_xlabel("env steps [k]", fontsize=8)
-                ax.set_ylabel("fit loss J = −Q(s, π(s)), per iteration", fontsize=8)
+                ax.set_ylabel("fit loss J_π,Q, per iteration", fontsize=8)
                 ax.legend(fontsize=6, title="variant, seed\ndashed: switch step", title_fontsize=6)
                 ax.grid(alpha=0.3)
             what = f"{algo} {task}" + (f" ({context})" if context else "")
@@ -350,19 +350,29 @@ def switch_figures(groups: list[Group], out_dir: Path) -> list[Path]:
     return paths
 
 
+def family_lines(groups: list[Group], family: str) -> dict[tuple, list[Group]]:
+    """The lines of a family figure: its groups by (not the baseline, algo, line label), the
+    label naming the variant, the task where the family has several and the differing settings."""
+    lines: dict[tuple, list[Group]] = defaultdict(list)
+    for (_, fam), labels in partitions(groups).items():
+        if fam != family:
+            continue
+        tasks = {g.task for g in labels.groups}
+        for g in labels.groups:
+            extra = [g.task] if len(tasks) > 1 else []  # highway and racetrack: a line each
+            extra += [labels.context(g)] if labels.context(g) else []
+            name = labels.variant(g) + (f" ({', '.join(extra)})" if extra else "")
+            lines[(variant_order(g)[0] > 0, g.algo, name)].append(g)
+    return lines
+
+
 def family_figures(groups: list[Group], out_dir: Path) -> list[Path]:
     """Per task family outside DM Control (the paper's robot figure): a panel per metric, a line
-    per algo and variant over the training w_c; ``<family>.png``."""
-    paths, parts = [], partitions(groups)
+    per algo, variant (and task, where a family has several) over the training w_c;
+    ``<family>.png``."""
+    paths = []
     for family, title in FAMILY_TITLES.items():
-        lines: dict[tuple, list[Group]] = defaultdict(list)
-        for (_, fam), labels in parts.items():
-            if fam != family:
-                continue
-            for g in labels.groups:
-                context = labels.context(g)
-                name = labels.variant(g) + (f" ({context})" if context else "")
-                lines[(variant_order(g)[0] > 0, g.algo, name)].append(g)
+        lines = family_lines(groups, family)
         if not lines:
             continue
         fig, axes = _grid(len(FAMILY_METRICS), width=4.0, height=3.3, cols=4)

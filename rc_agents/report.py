@@ -220,8 +220,17 @@ class Group:
         return self.values(lambda r: r.summary.get("switch_step"))
 
     def normalised(self) -> Callable[[Run], float | None] | None:
-        """Run -> normalised ``return_report_last`` (see ``rc_agents.scores``), None if undefined."""
-        steps = self.settings.get("env_kwargs.time_limit")
+        """Run -> normalised ``return_report_last`` (see ``rc_agents.scores``), None if undefined.
+
+        The episode length is the family's, or the env's ``time_limit`` kwarg, cut by a
+        ``max_episode_steps`` kwarg (``gym.make``'s truncation) where that is shorter."""
+        limits = (
+            self.settings.get("env_kwargs.time_limit")
+            or scores.EPISODE_STEPS.get(str(self.family)),
+            self.settings.get("env_kwargs.max_episode_steps"),
+        )
+        known = [int(x) for x in limits if x is not None]
+        steps = min(known) if known else None
         bounds = scores.return_bounds(self.spec, self.family, steps) if self.spec else None
         if bounds is None:
             return None
@@ -247,6 +256,14 @@ def group_runs(runs: Iterable[Run]) -> list[Group]:
     out = []
     for (algo, family, _), members in groups.items():
         members.sort(key=_seed_order)
+        seeds = [r.seed for r in members]
+        twice = sorted({_key(s) for s in seeds if seeds.count(s) > 1})
+        if twice:
+            paths = ", ".join(str(r.path) for r in members if _key(r.seed) in twice)
+            raise ValueError(
+                f"one configuration holds seed(s) {', '.join(twice)} more than once ({paths}): "
+                "a copied or re-named run would count as another seed; remove the duplicates"
+            )
         out.append(Group(algo, family, members[0].settings, tuple(members)))
     return sorted(out, key=lambda g: (g.algo, str(g.family), g.env_id, _key(g.settings)))
 
@@ -576,9 +593,9 @@ def all_configs_table(groups: list[Group]) -> str:
                 f"{g.w_c:g}",
                 labels.variant(g),
                 str(len(g.runs)),
-                cell(g.stat("return_report_last"), 1),
-                cell(g.stat("return_base_last"), 1),
-                cell(g.stat(norm), 3) if norm else MISSING,
+                cell(g.stat("return_report_last"), 1, len(g.runs)),
+                cell(g.stat("return_base_last"), 1, len(g.runs)),
+                cell(g.stat(norm), 3, len(g.runs)) if norm else MISSING,
                 MISSING if g.is_baseline else f"{len(switched)}/{len(g.runs)}",
                 cell(Stat.of(s / 1000 for s in switched), 1),
             ]
@@ -690,22 +707,26 @@ def family_table(groups: list[Group], family: str) -> str | None:
             norm = g.normalised()
             row = [g.task, labels.variant(g), labels.context(g) or MISSING, f"{g.w_c:g}"]
             row.append(str(len(g.runs)))
-            row += [cell(g.stat(metric), digits) for _, metric, digits in FAMILY_METRICS]
-            row.append(cell(g.stat(norm), 3) if norm else MISSING)
+            n = len(g.runs)
+            row += [cell(g.stat(metric), digits, n) for _, metric, digits in FAMILY_METRICS]
+            row.append(cell(g.stat(norm), 3, n) if norm else MISSING)
             row.append(
                 switch_cell(g.switch_steps(), len(g.runs)) if g.curriculum == "auto" else MISSING
             )
             rows.append(row)
-        rc_steps = [s / 1000 for g in labels.groups if g.is_rc for s in g.switch_steps()]
-        if rc_steps and family == "robot":
-            paper = paper_results.ROBOT_SWITCH_STEPS_K.get(algo)
-            pooled.append(
-                [
-                    ALGO_NAMES.get(algo, ("", algo))[1],
-                    cell(Stat.of(rc_steps)),
-                    MISSING if paper is None else pm(*paper),
-                ]
-            )
+        if family != "robot":
+            continue
+        by_context: dict[str, list[float]] = defaultdict(list)  # pooled over w_c, not settings
+        for g in labels.groups:
+            if g.is_rc:
+                by_context[labels.context(g)] += [s / 1000 for s in g.switch_steps()]
+        paper = paper_results.ROBOT_SWITCH_STEPS_K.get(algo)
+        for context, rc_steps in sorted(by_context.items()):
+            if rc_steps:
+                name = ALGO_NAMES.get(algo, ("", algo))[1] + (f" ({context})" if context else "")
+                pooled.append(
+                    [name, cell(Stat.of(rc_steps)), MISSING if paper is None else pm(*paper)]
+                )
     if not rows:
         return None
     header = ["task", "variant", "settings", "w_c", "seeds"]
@@ -849,7 +870,10 @@ def main(args: ReportArgs) -> dict[str, str]:
     runs = load_runs(runs_dir, args.window)
     if not runs:
         raise SystemExit(f"error: no finished runs (summary.json + config.json) under {runs_dir}")
-    groups = group_runs(runs)
+    try:
+        groups = group_runs(runs)
+    except ValueError as e:
+        raise SystemExit(f"error: {e}") from None
     out = Path(args.out)
     (out / "tables").mkdir(parents=True, exist_ok=True)
     written = tables(groups, args)

@@ -161,12 +161,33 @@ def test_grouping_ignores_per_run_flags_and_pairs_baselines_with_rc(tmp_path):
     write_run(tmp_path, "a", seed=1, torch_threads=2, eval_every=5, run_name="x")
     write_run(tmp_path, "b", seed=2, device="cuda", checkpoint_every=0, code_version="0.1.0+gab")
     write_run(tmp_path, "c", seed=1, curriculum="off", switch_threshold=None, switch_patience=3)
-    write_run(tmp_path, "d", seed=1, w_c=None)  # null w_c: the spec's (1.0)
+    write_run(tmp_path, "d", seed=3, w_c=None)  # null w_c: the spec's (1.0)
     groups = report.group_runs(report.load_runs(tmp_path))
     assert sorted(len(g.runs) for g in groups) == [1, 3]
     (comp,) = report.comparisons(groups)
     assert comp.row == "finger-spin" and comp.w_c == 1.0
     assert comp.baseline is not None and comp.rc is not None and len(comp.rc.runs) == 3
+
+
+def test_a_seed_twice_in_one_configuration_is_an_error(tmp_path, capsys):
+    write_run(tmp_path, "runs/a", seed=1)
+    write_run(tmp_path, "runs/copy_of_a", seed=1)
+    with pytest.raises(ValueError, match="seed.s. 1 more than once"):
+        report.group_runs(report.load_runs(tmp_path / "runs"))
+    with pytest.raises(SystemExit, match="more than once"):
+        report.main(report.ReportArgs(runs=str(tmp_path / "runs"), out=str(tmp_path / "o")))
+
+
+def test_normalisation_uses_a_shorter_max_episode_steps(tmp_path):
+    write_run(tmp_path, "full", late={"task": 500.0, "action": 0.0})
+    write_run(tmp_path, "short", late={"task": 500.0, "action": 0.0},
+              env_kwargs={"max_episode_steps": 500})  # fmt: skip
+    full, short = sorted(
+        report.group_runs(report.load_runs(tmp_path)), key=lambda g: len(g.settings)
+    )
+    (run_full,), (run_short,) = full.runs, short.runs
+    assert full.normalised()(run_full) == pytest.approx((500 + 1000) / 2000)
+    assert short.normalised()(run_short) == pytest.approx((500 + 500) / 1000)
 
 
 def test_dm_table_values_marks_and_paper_columns(tmp_path):
@@ -301,6 +322,18 @@ def test_switch_figures_draw_the_auto_switch_groups_only(tmp_path):
     paths = figures.switch_figures(groups, tmp_path / "figs")
     assert [p.name for p in paths] == ["switch_rc_td3_finger-spin.png"]
     assert paths[0].read_bytes()[:4] == b"\x89PNG"
+
+
+def test_family_lines_keep_the_tasks_of_a_family_apart(tmp_path):
+    for env in ("highway", "racetrack"):
+        for curriculum in ("auto", "off"):
+            write_run(tmp_path, f"{env}_{curriculum}", env=env, family="highway",
+                      curriculum=curriculum)  # fmt: skip
+    lines = figures.family_lines(report.group_runs(report.load_runs(tmp_path)), "highway")
+    assert sorted(name for _, _, name in lines) == [
+        "RC-TD3 (highway)", "RC-TD3 (racetrack)", "TD3 (highway)", "TD3 (racetrack)",
+    ]  # fmt: skip
+    assert all(len(members) == 1 for members in lines.values())
 
 
 def test_groups_order_their_runs_by_seed_numerically(tmp_path):
