@@ -64,12 +64,23 @@ class TwinCritic(nn.Module):
 
 def adam(params: Iterable[nn.Parameter], lr: float) -> torch.optim.Adam:
     """``torch.optim.Adam`` with the fused kernel where the build supports it on the parameters'
-    device, else the foreach implementation (same arithmetic, same ``state_dict`` format)."""
+    device, else the foreach implementation (same arithmetic, same ``state_dict`` format; load it
+    with :func:`load_optimizer`)."""
     params = list(params)
     try:
         return torch.optim.Adam(params, lr=lr, fused=True)
     except RuntimeError:  # fused Adam is not supported for this device/dtype in this build
         return torch.optim.Adam(params, lr=lr, foreach=True)
+
+
+def load_optimizer(opt: torch.optim.Optimizer, state: dict) -> None:
+    """``opt.load_state_dict(state)`` that keeps ``opt``'s own ``fused`` / ``foreach`` choice:
+    torch restores the saved groups' options, so a checkpoint written where fused Adam ran would
+    otherwise turn it on where this build or device has no fused kernel."""
+    kernels = [{k: g[k] for k in ("fused", "foreach") if k in g} for g in opt.param_groups]
+    opt.load_state_dict(state)
+    for group, kernel in zip(opt.param_groups, kernels, strict=True):
+        group.update(kernel)
 
 
 @torch.no_grad()

@@ -8,7 +8,9 @@ Each iteration collects ``steps_per_iter`` env steps, offers the curriculum the 
 ``J = -min_i Q_i(s, a~)`` (the actor loss without its entropy term, Sec. III-C) of the previous
 iteration's actor updates, then runs as many gradient steps on ``r_cr = terms @ curriculum.weights()``.
 The temperature starts at alpha_init = 1.0, is tuned towards the target entropy -dim(A) and is
-clipped below at alpha_min = 1e-4 (Sec. III-A).
+clipped below at alpha_min = 1e-4 (Sec. III-A). The paper's objectives are maximised
+(``min_i Q_i - alpha log pi``); the losses here are their negatives, so the fit loss and the
+thresholds Gamma are negative where the critic's values are positive.
 
 Per-family defaults (when the flag is not given): gamma 0.99; switch threshold -50 on "dmc", -20 on
 "robot". The env, buffer, curriculum, logs and checkpoints live in ``rc_agents.session``.
@@ -20,13 +22,14 @@ import copy
 import math
 from dataclasses import dataclass
 
+import gymnasium as gym
 import numpy as np
 import torch
 import torch.nn.functional as F
 from torch import nn
 
 from rc_agents.config import ConfigError, TrainArgs, cli
-from rc_agents.nets import TwinCritic, adam, mlp, polyak
+from rc_agents.nets import TwinCritic, adam, load_optimizer, mlp, polyak
 from rc_agents.session import Session
 
 
@@ -52,7 +55,7 @@ DEFAULTS = {
 LOG_STD_MIN, LOG_STD_MAX = -5.0, 2.0  # cleanrl's bounds on the policy's log std
 
 
-def check_args(args: Args, env) -> None:
+def check_args(args: Args, env: gym.Env) -> None:
     """Validate the SAC flags."""
     if not (math.isfinite(args.alpha_init) and args.alpha_init > 0):
         raise ConfigError(f"--alpha-init must be positive, got {args.alpha_init}")
@@ -63,7 +66,14 @@ def check_args(args: Args, env) -> None:
 class Actor(nn.Module):
     """Tanh-squashed Gaussian policy; one MLP gives the mean and the (bounded) log std."""
 
-    def __init__(self, obs_dim: int, action_dim: int, low, high, hidden=(256, 256)):
+    def __init__(
+        self,
+        obs_dim: int,
+        action_dim: int,
+        low: np.ndarray,
+        high: np.ndarray,
+        hidden: tuple[int, ...] = (256, 256),
+    ):
         super().__init__()
         self.net = mlp(obs_dim, hidden, 2 * action_dim)
         low_t = torch.as_tensor(low, dtype=torch.float32)
@@ -94,7 +104,15 @@ class Actor(nn.Module):
 class RCSAC:
     """The networks, optimizers and update of RC-SAC."""
 
-    def __init__(self, obs_dim: int, action_dim: int, low, high, args, device="cpu"):
+    def __init__(
+        self,
+        obs_dim: int,
+        action_dim: int,
+        low: np.ndarray,
+        high: np.ndarray,
+        args: Args,
+        device: str | torch.device = "cpu",
+    ):
         self.args = args
         self.device = torch.device(device)
         self.target_entropy = (
@@ -181,7 +199,13 @@ class RCSAC:
         self._sums += torch.stack([fit, critic_loss.detach(), actor_loss.detach(), entropy])
 
     @torch.no_grad()
-    def td_target(self, reward, terminated, next_obs, alpha: torch.Tensor) -> torch.Tensor:
+    def td_target(
+        self,
+        reward: torch.Tensor,
+        terminated: torch.Tensor,
+        next_obs: torch.Tensor,
+        alpha: torch.Tensor,
+    ) -> torch.Tensor:
         """y = r_cr + gamma (1 - terminated) [min_i Q_targ,i(s', a~') - alpha log pi(a~'|s')]."""
         next_action, next_logp = self.actor(next_obs)
         q_next = self.critic_target(torch.cat([next_obs, next_action], 1)).amin(0)
@@ -236,8 +260,10 @@ class RCSAC:
         }
 
     def load_state_dict(self, state: dict) -> None:
-        for name in ("actor", "critic", "critic_target", "actor_opt", "critic_opt", "alpha_opt"):
+        for name in ("actor", "critic", "critic_target"):
             getattr(self, name).load_state_dict(state[name])
+        for name in ("actor_opt", "critic_opt", "alpha_opt"):
+            load_optimizer(getattr(self, name), state[name])
         with torch.no_grad():
             self.log_alpha.copy_(state["log_alpha"])
         self.updates, self._last_fit = int(state["updates"]), state["last_fit"]

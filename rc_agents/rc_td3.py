@@ -9,6 +9,11 @@ Each iteration collects ``steps_per_iter`` env steps, offers the curriculum the 
 ``J = -Q1(s, pi(s))`` of the previous iteration's actor updates, then runs as many gradient steps on
 ``r_cr = terms @ curriculum.weights()`` (r_b in phase 0, r in phase 1; Algorithm 1).
 
+Two readings of the paper made explicit: its actor objective ``J_pi = Q1(s, pi(s))`` is maximised,
+so the loss minimised here (and the fit loss the switch checks) is ``-Q1``, which is why the
+thresholds Gamma are negative; and both target networks move on the delayed steps only, as in TD3
+(Fujimoto et al.) and CleanRL, where Algorithm 1 read literally moves the critic targets every step.
+
 Per-family defaults (when the flag is not given): gamma 0.999 on "dmc", 0.99 otherwise; switch
 threshold -50 on "dmc", -6 on "robot"; exploration noise annealed 0.9 -> 0.1 over T/2 on "robot".
 The env, buffer, curriculum, logs and checkpoints live in ``rc_agents.session``.
@@ -19,12 +24,13 @@ from __future__ import annotations
 import copy
 from dataclasses import dataclass
 
+import gymnasium as gym
 import numpy as np
 import torch
 from torch import nn
 
 from rc_agents.config import ConfigError, TrainArgs, cli
-from rc_agents.nets import TwinCritic, adam, mlp, polyak
+from rc_agents.nets import TwinCritic, adam, load_optimizer, mlp, polyak
 from rc_agents.session import Session
 
 
@@ -55,7 +61,7 @@ DEFAULTS = {
 }
 
 
-def check_args(args: Args, env) -> None:
+def check_args(args: Args, env: gym.Env) -> None:
     """Validate the TD3 flags."""
     for name in ("policy_noise", "noise_clip", "exploration_noise"):
         if not getattr(args, name) >= 0:
@@ -71,7 +77,14 @@ def check_args(args: Args, env) -> None:
 class Actor(nn.Module):
     """Deterministic policy: a tanh MLP rescaled to the action Box."""
 
-    def __init__(self, obs_dim: int, action_dim: int, low, high, hidden=(256, 256)):
+    def __init__(
+        self,
+        obs_dim: int,
+        action_dim: int,
+        low: np.ndarray,
+        high: np.ndarray,
+        hidden: tuple[int, ...] = (256, 256),
+    ):
         super().__init__()
         self.net = mlp(obs_dim, hidden, action_dim)
         low_t = torch.as_tensor(low, dtype=torch.float32)
@@ -88,7 +101,15 @@ class Actor(nn.Module):
 class RCTD3:
     """The networks, optimizers and update of RC-TD3."""
 
-    def __init__(self, obs_dim: int, action_dim: int, low, high, args, device="cpu"):
+    def __init__(
+        self,
+        obs_dim: int,
+        action_dim: int,
+        low: np.ndarray,
+        high: np.ndarray,
+        args: Args,
+        device: str | torch.device = "cpu",
+    ):
         self.args = args
         self.device = torch.device(device)
         hidden = tuple(args.hidden)
@@ -152,13 +173,15 @@ class RCTD3:
             actor_loss.backward()
             self.actor_opt.step()
             self.critic.requires_grad_(True)
-            polyak(self.critic_target, self.critic, a.tau)
+            polyak(self.critic_target, self.critic, a.tau)  # TD3: both targets on delayed steps
             polyak(self.actor_target, self.actor, a.tau)
             self._fit_sum -= q1_pi.detach().mean()  # the curriculum's fit loss J_{pi,Q}
             self._fit_n += 1
 
     @torch.no_grad()
-    def td_target(self, reward, terminated, next_obs) -> torch.Tensor:
+    def td_target(
+        self, reward: torch.Tensor, terminated: torch.Tensor, next_obs: torch.Tensor
+    ) -> torch.Tensor:
         """y = r_cr + gamma (1 - terminated) min_i Q_targ,i(s', a~'), shape ``(batch, 1)``, with
         a~' = pi_targ(s') + clip(N(0, sigma~), -c, c) in units of the action half-range."""
         a = self.args
@@ -206,8 +229,10 @@ class RCTD3:
         }
 
     def load_state_dict(self, state: dict) -> None:
-        for name in ("actor", "critic", "actor_target", "critic_target", "actor_opt", "critic_opt"):
+        for name in ("actor", "critic", "actor_target", "critic_target"):
             getattr(self, name).load_state_dict(state[name])
+        for name in ("actor_opt", "critic_opt"):
+            load_optimizer(getattr(self, name), state[name])
         self.updates, self._last_fit = int(state["updates"]), state["last_fit"]
 
 

@@ -9,7 +9,7 @@ progress bar, and offers the agent's main loop a handful of calls (Algorithm 1 o
         run.check_curriculum(agent)      # offer last iteration's fit loss; reset ablations
         for _ in range(run.updates_due()):
             agent.update(run.sample(), run.curriculum.weights())
-        run.end_iteration(agent, agent.iteration_metrics())   # log, evaluate, checkpoint
+        run.end_iteration(agent, agent.end_iteration())       # log, evaluate, checkpoint
     run.finish(agent)
 
 Exact resumption: checkpoints are written only at iteration boundaries. Every episode is reset with
@@ -343,6 +343,8 @@ class Session:
             elif reset == "buffer":
                 self.buffer.clear()
                 # The current episode restarts its chain in the emptied buffer with its current obs.
+                # The emptied buffer gives this iteration no gradient steps (updates_due is 0):
+                # phase 1 learns from the next iteration's transitions on.
             self.logger.log("switch", self.step, {"phase": 1, "reset_on_switch": reset})
         return switched
 

@@ -7,7 +7,7 @@ import pytest
 import torch
 from torch import nn
 
-from rc_agents.nets import TwinCritic, adam, mlp, polyak
+from rc_agents.nets import TwinCritic, adam, load_optimizer, mlp, polyak
 
 
 def separate(critic: TwinCritic, k: int) -> nn.Sequential:
@@ -96,3 +96,14 @@ def test_adam_is_a_torch_optimizer_that_schedulers_accept():
     fresh = torch.optim.Adam([nn.Parameter(torch.ones(3))], lr=0.1, foreach=True)
     fresh.load_state_dict(state)  # fused and foreach Adam share one state format
     assert torch.equal(fresh.state_dict()["state"][0]["exp_avg"], state["state"][0]["exp_avg"])
+
+
+def test_load_optimizer_keeps_the_loading_optimizers_kernel():
+    params = [torch.nn.Parameter(torch.ones(3))]
+    fused = torch.optim.Adam(params, lr=1e-3, fused=True)
+    params[0].grad = torch.ones(3)
+    fused.step()
+    other = torch.optim.Adam([torch.nn.Parameter(torch.ones(3))], lr=1e-3, foreach=True)
+    load_optimizer(other, fused.state_dict())
+    assert other.param_groups[0]["foreach"] is True and not other.param_groups[0]["fused"]
+    assert torch.equal(other.state_dict()["state"][0]["exp_avg"], fused.state[params[0]]["exp_avg"])
