@@ -692,9 +692,25 @@ def group_text(groups: list[Group], group: str) -> str:
     return "; ".join(f"{task}: {text}" for task, text in sorted(per_task.items()))
 
 
+def robot_switch_rows(labels: Labels, algo: str) -> list[list[str]]:
+    """The auto switch step of an algo's RC groups pooled over w_c (per differing settings), with
+    the paper's robot value beside it."""
+    by_context: dict[str, list[float]] = defaultdict(list)
+    for g in labels.groups:
+        if g.is_rc:
+            by_context[labels.context(g)] += [s / 1000 for s in g.switch_steps()]
+    paper = paper_results.ROBOT_SWITCH_STEPS_K.get(algo)
+    rows = []
+    for context, steps in sorted(by_context.items()):
+        if steps:
+            name = ALGO_NAMES.get(algo, ("", algo))[1] + (f" ({context})" if context else "")
+            rows.append([name, cell(Stat.of(steps)), MISSING if paper is None else pm(*paper)])
+    return rows
+
+
 def family_table(groups: list[Group], family: str) -> str | None:
     """One task family per algo, variant and w_c: the return at the report weight, r_b, r_c and
-    the success rate (for the robot, the paper's robot figure as numbers)."""
+    the success rate (for the robot, the paper's robot figure as numbers, and its switch steps)."""
     rows, pooled, members = [], [], []
     for (algo, fam), labels in partitions(groups).items():
         if fam != family:
@@ -704,29 +720,14 @@ def family_table(groups: list[Group], family: str) -> str | None:
             labels.groups,
             key=lambda g: (g.task, labels.context(g), variant_order(g), labels.variant(g), g.w_c),
         ):
-            norm = g.normalised()
-            row = [g.task, labels.variant(g), labels.context(g) or MISSING, f"{g.w_c:g}"]
-            row.append(str(len(g.runs)))
-            n = len(g.runs)
+            n, norm = len(g.runs), g.normalised()
+            row = [g.task, labels.variant(g), labels.context(g) or MISSING, f"{g.w_c:g}", str(n)]
             row += [cell(g.stat(metric), digits, n) for _, metric, digits in FAMILY_METRICS]
             row.append(cell(g.stat(norm), 3, n) if norm else MISSING)
-            row.append(
-                switch_cell(g.switch_steps(), len(g.runs)) if g.curriculum == "auto" else MISSING
-            )
+            row.append(switch_cell(g.switch_steps(), n) if g.curriculum == "auto" else MISSING)
             rows.append(row)
-        if family != "robot":
-            continue
-        by_context: dict[str, list[float]] = defaultdict(list)  # pooled over w_c, not settings
-        for g in labels.groups:
-            if g.is_rc:
-                by_context[labels.context(g)] += [s / 1000 for s in g.switch_steps()]
-        paper = paper_results.ROBOT_SWITCH_STEPS_K.get(algo)
-        for context, rc_steps in sorted(by_context.items()):
-            if rc_steps:
-                name = ALGO_NAMES.get(algo, ("", algo))[1] + (f" ({context})" if context else "")
-                pooled.append(
-                    [name, cell(Stat.of(rc_steps)), MISSING if paper is None else pm(*paper)]
-                )
+        if family == "robot":
+            pooled += robot_switch_rows(labels, algo)
     if not rows:
         return None
     header = ["task", "variant", "settings", "w_c", "seeds"]
