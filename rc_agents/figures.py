@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 import re
 from collections import defaultdict
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -31,6 +32,7 @@ from rc_agents.report import (
     FAMILY_METRICS,
     FAMILY_TITLES,
     Group,
+    Labels,
     Run,
     comparisons,
     partitions,
@@ -173,42 +175,60 @@ def scatter_figures(groups: list[Group], out_dir: Path) -> list[Path]:
     return paths
 
 
+def task_sets(
+    groups: list[Group], keep: Callable[[Group], bool] = lambda g: True
+) -> Iterator[tuple[str, Labels, str, list[Group]]]:
+    """The figure sets of the per-task figures: ``(algo, labels, settings, groups)`` per
+    (algo, family) partition and (task, differing settings), of the groups ``keep`` accepts."""
+    for (algo, _), labels in partitions(groups).items():
+        sets: dict[tuple[str, str], list[Group]] = defaultdict(list)
+        for g in labels.groups:
+            if keep(g):
+                sets[(g.env_id, labels.context(g))].append(g)
+        for (_, context), members in sorted(sets.items(), key=lambda kv: kv[0]):
+            yield algo, labels, context, members
+
+
+def _task_title(algo: str, task: str, context: str) -> str:
+    return f"{algo} {task}" + (f" ({context})" if context else "")
+
+
+def _task_path(out_dir: Path, kind: str, algo: str, task: str, context: str) -> Path:
+    name = f"{kind}_{algo}_{task}" + (f"__{_slug(context)}" if context else "")
+    return out_dir / f"{_slug(name)}.png"
+
+
 def curve_figures(groups: list[Group], out_dir: Path) -> list[Path]:
     """Training curves per (algo, task, settings): panels per w_c, a line per variant."""
     paths = []
-    for (algo, _), labels in partitions(groups).items():
-        figs: dict[tuple[str, str], list[Group]] = defaultdict(list)
-        for g in labels.groups:
-            figs[(g.env_id, labels.context(g))].append(g)
-        for (_, context), members in sorted(figs.items(), key=lambda kv: kv[0]):
-            curves = {id(g): curve(g) for g in members}
-            w_cs = sorted({g.w_c for g in members if curves[id(g)] is not None})
-            if not w_cs:
-                continue
-            fig, axes = _grid(len(w_cs))
-            task = members[0].task
-            for ax, w in zip(axes, w_cs, strict=True):
-                panel = sorted(
-                    (g for g in members if g.w_c == w and curves[id(g)] is not None),
-                    key=lambda g: (variant_order(g), labels.variant(g)),
-                )
-                for i, g in enumerate(panel):
-                    c, color = curves[id(g)], f"C{i % 10}"
-                    assert c is not None
-                    label = f"{labels.variant(g)} ({len(g.runs)})"
-                    k = c.steps / 1000
-                    ax.plot(k, c.median, color=color, lw=1.3, label=label)
-                    ax.fill_between(k, c.q25, c.q75, color=color, alpha=0.2, lw=0)
-                    for s in c.switches:
-                        ax.axvline(s / 1000, color=color, ls="--", lw=0.8, alpha=0.7)
-                ax.set_title(f"w_c = {w:g}", fontsize=10)
-                ax.set_xlabel("env steps [k]", fontsize=8)
-                ax.set_ylabel("return at report w_c, running mean", fontsize=8)
-                ax.legend(fontsize=6, title=CURVE_LEGEND, title_fontsize=6)
-                ax.grid(alpha=0.3)
-            fig.suptitle(f"{algo} {task} ({context})" if context else f"{algo} {task}", fontsize=10)
-            name = f"curves_{algo}_{task}" + (f"__{_slug(context)}" if context else "")
-            paths.append(_save(fig, out_dir / f"{_slug(name)}.png"))
+    for algo, labels, context, members in task_sets(groups):
+        curves = {id(g): curve(g) for g in members}
+        w_cs = sorted({g.w_c for g in members if curves[id(g)] is not None})
+        if not w_cs:
+            continue
+        fig, axes = _grid(len(w_cs))
+        task = members[0].task
+        for ax, w in zip(axes, w_cs, strict=True):
+            panel = sorted(
+                (g for g in members if g.w_c == w and curves[id(g)] is not None),
+                key=lambda g: (variant_order(g), labels.variant(g)),
+            )
+            for i, g in enumerate(panel):
+                c, color = curves[id(g)], f"C{i % 10}"
+                assert c is not None
+                label = f"{labels.variant(g)} ({len(g.runs)})"
+                k = c.steps / 1000
+                ax.plot(k, c.median, color=color, lw=1.3, label=label)
+                ax.fill_between(k, c.q25, c.q75, color=color, alpha=0.2, lw=0)
+                for s in c.switches:
+                    ax.axvline(s / 1000, color=color, ls="--", lw=0.8, alpha=0.7)
+            ax.set_title(f"w_c = {w:g}", fontsize=10)
+            ax.set_xlabel("env steps [k]", fontsize=8)
+            ax.set_ylabel("return at report w_c, running mean", fontsize=8)
+            ax.legend(fontsize=6, title=CURVE_LEGEND, title_fontsize=6)
+            ax.grid(alpha=0.3)
+        fig.suptitle(_task_title(algo, task, context), fontsize=10)
+        paths.append(_save(fig, _task_path(out_dir, "curves", algo, task, context)))
     return paths
 
 
@@ -246,51 +266,49 @@ def term_figures(groups: list[Group], out_dir: Path) -> list[Path]:
     """Per (algo, task, settings) with a baseline or an RC group whose spec names its base and
     constraint terms: r_b and r_c per seed over training, a row of two panels per ``w_c``."""
     paths = []
-    for (algo, _), labels in partitions(groups).items():
-        figs: dict[tuple[str, str], list[Group]] = defaultdict(list)
-        for g in labels.groups:
-            if (g.is_baseline or g.is_rc) and g.spec.get("base") and g.spec.get("constraint"):
-                figs[(g.env_id, labels.context(g))].append(g)
-        for (_, context), members in sorted(figs.items(), key=lambda kv: kv[0]):
-            w_cs = sorted({g.w_c for g in members})
-            cols = len(TERM_PANELS)
-            fig, axes = _grid(cols * len(w_cs), width=4.6, cols=cols)
-            task = members[0].task
-            for row, w in enumerate(w_cs):
-                row_axes = axes[row * cols : (row + 1) * cols]
-                runs = [
-                    (g, run)
-                    for g in sorted((g for g in members if g.w_c == w), key=variant_order)
-                    for run in g.runs  # group_runs orders them by seed
-                ]
-                for color, (g, run) in enumerate(runs):
-                    window = float(g.settings.get("summary_window", 50_000))
-                    weight_sets = [g.spec[group_name] for _, group_name in TERM_PANELS]
-                    c, switch = f"C{color % 10}", run.summary.get("switch_step")
-                    for ax, (steps, values) in zip(
-                        row_axes, seed_curves(run, weight_sets, window), strict=True
-                    ):
-                        ax.plot(
-                            steps / 1000,
-                            values,
-                            color=c,
-                            lw=1.1,
-                            label=f"{labels.variant(g)} s{run.seed}",
-                        )
-                        if switch is not None:
-                            ax.axvline(switch / 1000, color=c, ls="--", lw=0.8, alpha=0.8)
-                for ax, (title, _) in zip(row_axes, TERM_PANELS, strict=True):
-                    ax.set_title(f"{title}, w_c = {w:g}", fontsize=9)
-                    ax.set_xlabel("env steps [k]", fontsize=8)
-                    ax.grid(alpha=0.3)
-                row_axes[0].set_ylabel("per episode, running mean", fontsize=8)
-                row_axes[0].legend(
-                    fontsize=6, title="variant, seed\ndashed: switch step", title_fontsize=6
-                )
-            what = f"{algo} {task}" + (f" ({context})" if context else "")
-            fig.suptitle(f"{what}: the reward's two parts per seed", fontsize=10)
-            name = f"terms_{algo}_{task}" + (f"__{_slug(context)}" if context else "")
-            paths.append(_save(fig, out_dir / f"{_slug(name)}.png"))
+
+    def keep(g: Group) -> bool:
+        return (g.is_baseline or g.is_rc) and bool(g.spec.get("base") and g.spec.get("constraint"))
+
+    for algo, labels, context, members in task_sets(groups, keep):
+        w_cs = sorted({g.w_c for g in members})
+        cols = len(TERM_PANELS)
+        fig, axes = _grid(cols * len(w_cs), width=4.6, cols=cols)
+        task = members[0].task
+        for row, w in enumerate(w_cs):
+            row_axes = axes[row * cols : (row + 1) * cols]
+            runs = [
+                (g, run)
+                for g in sorted((g for g in members if g.w_c == w), key=variant_order)
+                for run in g.runs  # group_runs orders them by seed
+            ]
+            for color, (g, run) in enumerate(runs):
+                window = float(g.settings.get("summary_window", 50_000))
+                weight_sets = [g.spec[group_name] for _, group_name in TERM_PANELS]
+                c, switch = f"C{color % 10}", run.summary.get("switch_step")
+                for ax, (steps, values) in zip(
+                    row_axes, seed_curves(run, weight_sets, window), strict=True
+                ):
+                    ax.plot(
+                        steps / 1000,
+                        values,
+                        color=c,
+                        lw=1.1,
+                        label=f"{labels.variant(g)} s{run.seed}",
+                    )
+                    if switch is not None:
+                        ax.axvline(switch / 1000, color=c, ls="--", lw=0.8, alpha=0.8)
+            for ax, (title, _) in zip(row_axes, TERM_PANELS, strict=True):
+                ax.set_title(f"{title}, w_c = {w:g}", fontsize=9)
+                ax.set_xlabel("env steps [k]", fontsize=8)
+                ax.grid(alpha=0.3)
+            row_axes[0].set_ylabel("per episode, running mean", fontsize=8)
+            row_axes[0].legend(
+                fontsize=6, title="variant, seed\ndashed: switch step", title_fontsize=6
+            )
+        what = _task_title(algo, task, context)
+        fig.suptitle(f"{what}: the reward's two parts per seed", fontsize=10)
+        paths.append(_save(fig, _task_path(out_dir, "terms", algo, task, context)))
     return paths
 
 
@@ -309,44 +327,38 @@ def switch_figures(groups: list[Group], out_dir: Path) -> list[Path]:
     """Per (algo, task, settings) with auto-switch groups: the fit loss of every seed against its
     threshold Gamma_CR, each seed's switch step dashed, a panel per ``w_c`` (Sec. III-C)."""
     paths = []
-    for (algo, _), labels in partitions(groups).items():
-        figs: dict[tuple[str, str], list[Group]] = defaultdict(list)
-        for g in labels.groups:
-            if g.curriculum == "auto":
-                figs[(g.env_id, labels.context(g))].append(g)
-        for (_, context), members in sorted(figs.items(), key=lambda kv: kv[0]):
-            curves = {id(r): fit_loss_curve(r) for g in members for r in g.runs}
-            w_cs = sorted({g.w_c for g in members})
-            fig, axes = _grid(len(w_cs), width=4.6)
-            task = members[0].task
-            for ax, w in zip(axes, w_cs, strict=True):
-                panel = sorted(
-                    (g for g in members if g.w_c == w),
-                    key=lambda g: (variant_order(g), labels.variant(g)),
-                )
-                runs = [(g, run) for g in panel for run in g.runs]
-                for color, (g, run) in enumerate(runs):
-                    steps, values = curves[id(run)]
-                    c, label = f"C{color % 10}", f"{labels.variant(g)} s{run.seed}"
-                    ax.plot(steps / 1000, values, color=c, lw=1.0, label=label)
-                    if run.summary.get("switch_step") is not None:
-                        ax.axvline(run.summary["switch_step"] / 1000, color=c, ls="--", lw=0.8)
-                rules = {
-                    (g.settings.get("switch_threshold"), g.settings.get("switch_patience"))
-                    for g in panel
-                }
-                for threshold, patience in sorted(r for r in rules if r[0] is not None):
-                    label = f"Γ = {threshold:g}, m = {patience}"
-                    ax.axhline(threshold, color="k", ls=":", lw=1.0, label=label)
-                ax.set_title(f"w_c = {w:g}", fontsize=10)
-                ax.set_xlabel("env steps [k]", fontsize=8)
-                ax.set_ylabel("fit loss J_π,Q, per iteration", fontsize=8)
-                ax.legend(fontsize=6, title="variant, seed\ndashed: switch step", title_fontsize=6)
-                ax.grid(alpha=0.3)
-            what = f"{algo} {task}" + (f" ({context})" if context else "")
-            fig.suptitle(f"{what}: the switch rule's fit loss", fontsize=10)
-            name = f"switch_{algo}_{task}" + (f"__{_slug(context)}" if context else "")
-            paths.append(_save(fig, out_dir / f"{_slug(name)}.png"))
+    for algo, labels, context, members in task_sets(groups, lambda g: g.curriculum == "auto"):
+        curves = {id(r): fit_loss_curve(r) for g in members for r in g.runs}
+        w_cs = sorted({g.w_c for g in members})
+        fig, axes = _grid(len(w_cs), width=4.6)
+        task = members[0].task
+        for ax, w in zip(axes, w_cs, strict=True):
+            panel = sorted(
+                (g for g in members if g.w_c == w),
+                key=lambda g: (variant_order(g), labels.variant(g)),
+            )
+            runs = [(g, run) for g in panel for run in g.runs]
+            for color, (g, run) in enumerate(runs):
+                steps, values = curves[id(run)]
+                c, label = f"C{color % 10}", f"{labels.variant(g)} s{run.seed}"
+                ax.plot(steps / 1000, values, color=c, lw=1.0, label=label)
+                if run.summary.get("switch_step") is not None:
+                    ax.axvline(run.summary["switch_step"] / 1000, color=c, ls="--", lw=0.8)
+            rules = {
+                (g.settings.get("switch_threshold"), g.settings.get("switch_patience"))
+                for g in panel
+            }
+            for threshold, patience in sorted(r for r in rules if r[0] is not None):
+                label = f"Γ = {threshold:g}, m = {patience}"
+                ax.axhline(threshold, color="k", ls=":", lw=1.0, label=label)
+            ax.set_title(f"w_c = {w:g}", fontsize=10)
+            ax.set_xlabel("env steps [k]", fontsize=8)
+            ax.set_ylabel("fit loss J_π,Q, per iteration", fontsize=8)
+            ax.legend(fontsize=6, title="variant, seed\ndashed: switch step", title_fontsize=6)
+            ax.grid(alpha=0.3)
+        what = _task_title(algo, task, context)
+        fig.suptitle(f"{what}: the switch rule's fit loss", fontsize=10)
+        paths.append(_save(fig, _task_path(out_dir, "switch", algo, task, context)))
     return paths
 
 
