@@ -25,7 +25,6 @@ See docs/report.md.
 
 from __future__ import annotations
 
-import gzip
 import json
 import math
 from collections import defaultdict
@@ -38,7 +37,7 @@ import numpy as np
 import tyro
 
 from rc_agents import paper_results, scores
-from rc_agents.runlog import window_summary
+from rc_agents.runlog import read_metrics, window_summary
 
 IGNORED_KEYS = frozenset(
     {"seed", "run_name", "runs_dir", "resume", "progress", "torch_threads", "device"}
@@ -84,14 +83,11 @@ class Run:
     summary: dict[str, Any]
 
     def metrics(self, kind: str) -> list[dict[str, Any]]:
-        """The ``metrics.jsonl`` (or ``.jsonl.gz``) records of one kind; [] if absent."""
-        for name, opener in (("metrics.jsonl", open), ("metrics.jsonl.gz", gzip.open)):
-            path = self.path / name
-            if path.exists():
-                with opener(path, "rt", encoding="utf-8") as f:
-                    records = (json.loads(line) for line in f if kind in line)  # skip parsing most
-                    return [r for r in records if r.get("kind") == kind]
-        return []
+        """The run's metrics records of one kind; [] if it has no metrics log."""
+        try:
+            return read_metrics(self.path, kind)
+        except FileNotFoundError:
+            return []
 
 
 def _flatten(config: dict[str, Any]) -> dict[str, Any]:

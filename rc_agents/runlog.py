@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gzip
 import json
 import math
 import os
@@ -64,11 +65,23 @@ class RunLogger:
         self._tb.close()
 
 
+METRICS_FILES = ("metrics.jsonl", "metrics.jsonl.gz")
+"""a run's metrics log, as written during training and as published (gzipped)."""
+
+
 def read_metrics(run_dir: Path, kind: str | None = None) -> list[dict[str, Any]]:
-    """The records of ``metrics.jsonl`` (of one ``kind`` if given)."""
-    with open(Path(run_dir) / "metrics.jsonl", encoding="utf-8") as f:
-        records = [json.loads(line) for line in f if line.strip()]
-    return [r for r in records if kind is None or r["kind"] == kind]
+    """The records of the run's ``metrics.jsonl`` or ``metrics.jsonl.gz`` (of one ``kind`` if
+    given). Raises FileNotFoundError when the run has neither."""
+    for name in METRICS_FILES:
+        path = Path(run_dir) / name
+        if path.exists():
+            opener = gzip.open if name.endswith(".gz") else open
+            with opener(path, "rt", encoding="utf-8") as f:
+                # a line without the kind's name cannot be of that kind: skip parsing it
+                lines = [line for line in f if line.strip() and (kind is None or kind in line)]
+            records = (json.loads(line) for line in lines)
+            return [r for r in records if kind is None or r.get("kind") == kind]
+    raise FileNotFoundError(f"{run_dir} has no {' or '.join(METRICS_FILES)}")
 
 
 def window_summary(episodes: list[dict[str, Any]], total_steps: int, window: int) -> dict[str, Any]:

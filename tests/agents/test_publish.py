@@ -7,6 +7,7 @@ import gzip
 import pytest
 
 from rc_agents import publish
+from rc_agents.runlog import read_metrics
 
 
 def make_run(root, name, finished=True):
@@ -42,3 +43,17 @@ def test_publishes_finished_runs_only_and_without_checkpoints(tmp_path):
 def test_missing_source_fails_clearly(tmp_path):
     with pytest.raises(SystemExit, match="not a directory"):
         publish.main(publish.PublishArgs(str(tmp_path / "nope"), str(tmp_path / "out")))
+
+
+def test_published_metrics_read_as_the_originals(tmp_path):
+    src = make_run(tmp_path / "runs", "done")
+    with open(src / "metrics.jsonl", "a") as f:
+        f.write('{"kind": "iteration", "step": 1000, "note": "episode"}\n')
+    publish.main(publish.PublishArgs(str(tmp_path / "runs"), str(tmp_path / "results")))
+    dest = tmp_path / "results" / "done"
+    assert not (dest / "metrics.jsonl").exists()
+    for kind in (None, "episode", "iteration"):
+        assert read_metrics(dest, kind) == read_metrics(src, kind)
+    assert [r["kind"] for r in read_metrics(dest, "episode")] == ["episode"]  # not the "note"
+    with pytest.raises(FileNotFoundError, match="no metrics.jsonl"):
+        read_metrics(tmp_path / "runs")
