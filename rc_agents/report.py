@@ -746,7 +746,8 @@ def score_matrices(comps: list[Comparison]) -> tuple[np.ndarray, np.ndarray] | N
     """Normalised scores (seeds x tasks) of the baselines and RCs of complete comparisons.
 
     Each matrix keeps the lowest seed count over the tasks (runs sorted by seed), since rliable
-    needs one number of runs per task. None if a score is undefined or nothing is complete.
+    needs one number of runs per task. None if a score is undefined, nothing is complete or a side
+    keeps a single run (a bootstrap of one run per task has no spread to give an interval).
     """
     complete = [c for c in comps if c.baseline is not None and c.rc is not None]
     columns: tuple[list[list[float]], list[list[float]]] = ([], [])
@@ -760,6 +761,8 @@ def score_matrices(comps: list[Comparison]) -> tuple[np.ndarray, np.ndarray] | N
     if not complete or not all(all(col) for col in columns):
         return None
     base, rc = (np.array([col[: min(map(len, cols))] for col in cols]).T for cols in columns)
+    if min(len(base), len(rc)) < 2:
+        return None
     return base, rc
 
 
@@ -796,7 +799,8 @@ def aggregate_table(groups: list[Group], reps: int, seed: int) -> str | None:
         f"baseline on a task, with 95% stratified-bootstrap CIs ({reps} replicates, seed {seed}) "
         "[rliable]. The bootstrap takes one number of runs per task: where the tasks have "
         "different seed counts, each task contributes its lowest-numbered seeds up to the "
-        "smallest count (the *seeds* column).\n\n" + _table(header, rows)
+        "smallest count (the *seeds* column); a configuration with a single seed on a side has "
+        "no row.\n\n" + _table(header, rows)
     )
 
 

@@ -494,6 +494,10 @@ def test_aggregate_iqm_and_probability_of_improvement(tmp_path):
     assert row[8] == "1.000 [1.000, 1.000]"
     iqm_rc = float(row[7].split()[0])
     assert iqm_rc == pytest.approx((410 + 1000) / 2000, abs=0.01)
+    # one seed a side: no interval to bootstrap, so no row (and no table without other rows)
+    single = tmp_path / "single"
+    dmc_pair(single, "finger-spin", 1.0, base=[-100], rc=[400], total=60_000)
+    assert report.aggregate_table(report.group_runs(report.load_runs(single)), 100, 0) is None
 
 
 def test_report_works_without_rliable(tmp_path, monkeypatch, capsys):
