@@ -100,13 +100,8 @@ def _flatten(config: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def load_run(path: Path, window: int | None = None) -> Run:
-    """The run in directory ``path`` (which has ``config.json`` and ``summary.json``).
-
-    ``window``: recompute the summary's last-window means over the last ``window`` training steps
-    from the run's episode records (and record it as the run's ``summary_window``), for runs
-    shorter than or compared at another window than the one they were summarised with.
-    """
+def load_run(path: Path) -> Run:
+    """The run in directory ``path`` (which has ``config.json`` and ``summary.json``)."""
     config = json.loads((path / "config.json").read_text(encoding="utf-8"))
     summary = json.loads((path / "summary.json").read_text(encoding="utf-8"))
     spec = config.get("reward_spec") or {}
@@ -115,7 +110,7 @@ def load_run(path: Path, window: int | None = None) -> Run:
         settings["w_c"] = spec.get("w_c")
     for key in UNUSED.get(settings.get("curriculum"), ()):
         settings.pop(key, None)
-    run = Run(
+    return Run(
         path=path,
         algo=str(config.get("algo") or summary.get("algo")),
         family=config.get("reward_family") or spec.get("family"),
@@ -124,21 +119,26 @@ def load_run(path: Path, window: int | None = None) -> Run:
         spec=spec,
         summary=summary,
     )
-    if window is None:
-        return run
+
+
+def rewindowed(run: Run, window: int) -> Run:
+    """``run`` with its summary's last-window means recomputed over its last ``window`` training
+    steps from its episode records (and ``summary_window`` in its settings), for runs shorter
+    than, or compared at another window than, the one they were summarised with."""
     if not window > 0:
         raise ValueError(f"the summary window must be a positive number of steps, got {window}")
-    means = window_summary(run.metrics("episode"), int(summary["total_steps"]), window)
+    means = window_summary(run.metrics("episode"), int(run.summary["total_steps"]), window)
     return replace(
-        run, settings={**run.settings, "summary_window": window}, summary={**summary, **means}
+        run, settings={**run.settings, "summary_window": window}, summary={**run.summary, **means}
     )
 
 
 def load_runs(runs_dir: Path, window: int | None = None) -> list[Run]:
     """Every finished run below ``runs_dir`` (directories with config.json and summary.json);
-    ``window`` as in :func:`load_run`."""
+    ``window``: each :func:`rewindowed` to it."""
     paths = sorted(p.parent for p in Path(runs_dir).rglob("summary.json"))
-    return [load_run(p, window) for p in paths if (p / "config.json").exists()]
+    runs = [load_run(p) for p in paths if (p / "config.json").exists()]
+    return runs if window is None else [rewindowed(run, window) for run in runs]
 
 
 def _key(value: Any) -> str:
