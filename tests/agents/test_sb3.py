@@ -476,3 +476,33 @@ def test_td3_learns_pendulum_with_a_static_switch():
     evaluation = Monitor(gym.make(PENDULUM))
     trained, _ = evaluate_policy(model, evaluation, n_eval_episodes=5, deterministic=True)
     assert warm_up < -800 and trained > -600, (warm_up, trained)
+
+
+def test_sampled_rewards_after_a_switch_are_the_terms_at_the_new_weights():
+    """Every batch SB3's train() samples has rewards = terms @ the phase's weights, computed here
+    from the spec: r_b before the static switch, r after it (on the same stored transitions)."""
+    env = gym.make(REACH)
+    spec = rc_envs.reward_spec_of(env)
+    model, callback = rc_td3(
+        env, "static", switch_step=300, steps_per_iter=100, seed=0, **SMALL
+    )  # fmt: skip
+    buffer = model.replay_buffer
+    batches = []  # (phase, stored terms, sampled rewards)
+    get_samples = buffer._get_samples
+
+    def recording(batch_inds, env=None, env_indices=None):
+        samples = get_samples(batch_inds, env=env, env_indices=env_indices)
+        terms = buffer.terms[batch_inds, env_indices].astype(np.float64)
+        batches.append((callback.curriculum.phase, terms, samples.rewards[:, 0].numpy()))
+        return samples
+
+    buffer._get_samples = recording
+    model.learn(500, callback=callback)
+    assert callback.curriculum.switch_step == 300
+    phases = [phase for phase, _, _ in batches]
+    assert phases.count(0) >= 100 and phases.count(1) >= 100  # trained in both phases
+    weights = {0: spec.base_weights(), 1: spec.weights()}
+    for phase, terms, rewards in batches:
+        np.testing.assert_allclose(rewards, terms @ weights[phase], rtol=1e-6, atol=1e-6)
+    _, terms, rewards = batches[-1]
+    assert np.abs(terms @ weights[0] - rewards).max() > 1e-2  # not the base reward any more

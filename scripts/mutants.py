@@ -1,0 +1,190 @@
+"""Targeted mutation testing: each bug below must make the tests named beside it fail.
+
+    python scripts/mutants.py            # every mutant (make mutants)
+    python scripts/mutants.py -k buffer  # the mutants whose name contains "buffer"
+    python scripts/mutants.py --list
+
+The script checks out a commit (default ``HEAD``) into a temporary git worktree, runs the union of
+the named tests there once unmutated (they must pass), then for each mutant replaces one piece of
+text in one file (it must occur exactly once), runs only that mutant's tests and restores the file.
+A mutant is *killed* when pytest reports failing tests (exit status 1). The script exits 1 if any
+mutant survived, and 2 if one could not be applied (its text is gone: update the entry) or its
+tests did not run. Commit the tests first: uncommitted changes are not in the worktree.
+
+Adding a mutant is one 3-line entry in ``MUTANTS``: its name, file, text -> replacement, tests.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@dataclass(frozen=True)
+class Mutant:
+    name: str
+    file: str
+    old: str
+    new: str
+    tests: str  # pytest arguments, space-separated (files, node ids)
+
+
+# fmt: off
+MUTANTS = [
+    Mutant("auto switch rule < becomes <=", "rc_agents/curriculum.py",
+           "fit_loss < self.threshold", "fit_loss <= self.threshold",
+           "tests/agents/test_curriculum.py"),
+    Mutant("static switch rule >= becomes >", "rc_agents/curriculum.py",
+           "step >= self.static_step", "step > self.static_step",
+           "tests/agents/test_curriculum.py"),
+    Mutant("RC-SAC TD target drops (1 - terminated)", "rc_agents/rc_sac.py",
+           "self.args.gamma * (1.0 - terminated)[:, None] * (", "self.args.gamma * (",
+           "tests/agents/test_bootstrap.py"),
+    Mutant("RC-TD3 TD target drops (1 - terminated)", "rc_agents/rc_td3.py",
+           "a.gamma * (1.0 - terminated)[:, None] * q_next", "a.gamma * q_next",
+           "tests/agents/test_bootstrap.py"),
+    Mutant("session stores done instead of terminated", "rc_agents/session.py",
+           "buffer.add(obs, action, terms, terminated, next_obs, done)", "buffer.add(obs, action, terms, done, next_obs, done)",
+           "tests/agents/test_bootstrap.py"),
+    Mutant("updates_due halved (replay ratio 1/2)", "rc_agents/session.py",
+           "        return self._collected\n", "        return self._collected // 2\n",
+           "tests/agents/test_replay_ratio.py"),
+    Mutant("switch with reset_on_switch=buffer does not clear the buffer", "rc_agents/session.py",
+           "                self.buffer.clear()\n", "                pass\n",
+           "tests/agents/test_session.py::test_reset_buffer_on_switch_empties_the_buffer_only"),
+    Mutant("buffer clear() keeps the old transitions valid", "rc_agents/buffer.py",
+           "        self.valid[:] = False\n", "",
+           "tests/agents/test_buffer.py"),
+    Mutant("buffer state_dict round trip loses terminated", "rc_agents/buffer.py",
+           'for name in ("obs", "actions", "terms", "terminated", "valid"):', 'for name in ("obs", "actions", "terms", "valid"):',
+           "tests/agents/test_buffer.py"),
+    Mutant("torch RNG not restored on resume", "rc_agents/checkpoint.py",
+           '    torch.set_rng_state(state["torch"])\n', "",
+           "tests/agents/test_session.py::test_checkpoint_then_resume_equals_an_uninterrupted_run"),
+    Mutant("TD3 target smoothing noise not scaled to the action range", "rc_agents/rc_td3.py",
+           "next_obs) + noise * self.actor.action_scale", "next_obs) + noise",
+           "tests/agents/test_trace.py"),
+    Mutant("TD3 actor target never moves (Polyak removed)", "rc_agents/rc_td3.py",
+           "            polyak(self.actor_target, self.actor, a.tau)\n", "",
+           "tests/agents/test_trace.py"),
+    Mutant("SB3TermReplayBuffer.set_weights is a no-op", "rc_agents/sb3.py",
+           "        self._weights = w.astype(np.float32)\n", "",
+           "tests/agents/test_sb3.py::test_sampled_rewards_after_a_switch_are_the_terms_at_the_new_weights"),
+    Mutant("clip_unit_action penalises the unclipped action", "rc_envs/actions.py",
+           "    return a, sum(map(abs, a.ravel().tolist()))\n", "    return a, norm\n",
+           "tests/test_actions.py"),
+    Mutant("summary window of the last 50k steps doubled", "rc_agents/runlog.py",
+           'e["step"] > total_steps - window]', 'e["step"] > total_steps - 2 * window]',
+           "tests/agents/test_session.py::test_run_directory_contents_and_summary"),
+    Mutant("report std over the population, not the sample", "rc_agents/report.py",
+           "/ (len(v) - 1) if len(v) > 1", "/ len(v) if len(v) > 1",
+           "tests/test_results.py"),
+]
+# fmt: on
+
+
+def git(*args: str, cwd: Path = ROOT) -> str:
+    return subprocess.run(
+        ["git", *args], cwd=cwd, check=True, capture_output=True, text=True
+    ).stdout
+
+
+def pytest(tree: Path, tests: list[str], timeout: float) -> tuple[int, str]:
+    """Run pytest on ``tests`` in ``tree`` (its code imported, not this checkout's)."""
+    env = {**os.environ, "PYTHONPATH": str(tree), "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    env["PYOPENGL_PLATFORM"] = env.get("PYOPENGL_PLATFORM", env["MUJOCO_GL"])
+    cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider"]
+    cmd += ["--benchmark-disable", *tests]
+    try:
+        proc = subprocess.run(
+            cmd, cwd=tree, env=env, capture_output=True, text=True, timeout=timeout
+        )
+    except subprocess.TimeoutExpired:
+        return -1, f"timed out after {timeout:.0f} s"
+    lines = (proc.stdout + proc.stderr).strip().splitlines()
+    return proc.returncode, lines[-1] if lines else ""
+
+
+def check_imports(tree: Path) -> None:
+    """The worktree's packages, not this checkout's editable install, must be the ones imported."""
+    env = {**os.environ, "PYTHONPATH": str(tree)}
+    code = "import rc_agents, rc_envs; print(rc_agents.__file__); print(rc_envs.__file__)"
+    out = subprocess.run(
+        [sys.executable, "-c", code], cwd=tree, env=env, check=True, capture_output=True, text=True
+    ).stdout.split()
+    if not all(Path(p).resolve().is_relative_to(tree.resolve()) for p in out):
+        sys.exit(f"mutants: the worktree's packages are not the ones imported: {out}")
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("-k", dest="only", help="run the mutants whose name contains this")
+    parser.add_argument("--rev", default="HEAD", help="commit to mutate (default HEAD)")
+    parser.add_argument("--list", action="store_true", help="list the mutants and exit")
+    parser.add_argument("--no-baseline", action="store_true", help="skip the unmutated run")
+    parser.add_argument("--timeout", type=float, default=900, help="seconds per pytest run")
+    args = parser.parse_args()
+    mutants = [m for m in MUTANTS if not args.only or args.only.lower() in m.name.lower()]
+    if args.list:
+        for m in mutants:
+            print(f"{m.name}\n    {m.file}: {m.old.strip()!r} -> {m.new.strip()!r}\n    {m.tests}")
+        return 0
+    if not mutants:
+        print(f"mutants: none matches {args.only!r}", file=sys.stderr)
+        return 2
+    tree = Path(tempfile.mkdtemp(prefix="rc-mutants-")) / "tree"
+    git("worktree", "add", "--detach", "--quiet", str(tree), args.rev)
+    try:
+        return run_all(tree, mutants, args)
+    finally:
+        git("worktree", "remove", "--force", str(tree))
+        tree.parent.rmdir()
+
+
+def run_all(tree: Path, mutants: list[Mutant], args: argparse.Namespace) -> int:
+    check_imports(tree)
+    print(f"mutants: {len(mutants)} on {git('rev-parse', '--short', args.rev).strip()} in {tree}")
+    if not args.no_baseline:
+        tests = list(dict.fromkeys(t for m in mutants for t in m.tests.split()))
+        t0 = time.perf_counter()
+        rc, last = pytest(tree, tests, args.timeout * 2)
+        print(f"baseline ({time.perf_counter() - t0:.0f} s): {last}")
+        if rc != 0:
+            print("mutants: the tests fail without a mutation; fix them first", file=sys.stderr)
+            return 2
+    survived, broken = [], []
+    for m in mutants:
+        path = tree / m.file
+        original = path.read_text(encoding="utf-8")
+        count = original.count(m.old)
+        if count != 1:
+            print(f"BROKEN    {m.name}: its text occurs {count} times in {m.file}")
+            broken.append(m.name)
+            continue
+        path.write_text(original.replace(m.old, m.new), encoding="utf-8")
+        t0 = time.perf_counter()
+        try:
+            rc, last = pytest(tree, m.tests.split(), args.timeout)
+        finally:
+            path.write_text(original, encoding="utf-8")
+        verdict = {0: "SURVIVED", 1: "killed"}.get(rc, "BROKEN")
+        print(f"{verdict:9} {m.name} ({time.perf_counter() - t0:.0f} s): {last}", flush=True)
+        if rc == 0:
+            survived.append(m.name)
+        elif rc != 1:
+            broken.append(m.name)
+    print(f"mutants: {len(mutants) - len(survived) - len(broken)} killed, "
+          f"{len(survived)} survived, {len(broken)} broken")  # fmt: skip
+    return 1 if survived else 2 if broken else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
