@@ -1,16 +1,32 @@
-"""RewardCurriculum: the two-phase reward curriculum and its switch rule (Freitag et al., Sec. III).
+"""RewardCurriculum: the two-phase reward curriculum, its switch rule and its transition.
 
 Phase 0 trains on the base reward ``r_b = terms @ base_weights``, phase 1 on the full reward
-``r = terms @ weights(w_c)`` (Eq. 2, ``r_cr``). The switch rule is one of
+``r = terms @ weights(w_c)`` (Freitag et al., Eq. 2, ``r_cr``). The switch mode is one of
 
-- ``auto``: switch once the fit loss ``J_{pi,Q}`` was below ``threshold`` (Gamma_CR) for ``patience``
-  (m) consecutive checks; the agent makes one check per iteration of ``steps_per_iter`` env steps and
+- ``auto``: switch once the fit loss ``J_{pi,Q}`` was below a threshold Gamma for ``patience`` (m)
+  consecutive checks; the agent makes one check per iteration of ``steps_per_iter`` env steps and
   offers the mean fit loss of the previous iteration's actor updates (Sec. III-C, Algorithm 1);
 - ``static``: switch at the first check with ``step >= switch_step`` (the paper's T/8, T/3, T/2);
 - ``off``: the baseline, phase 1 from the start.
 
-On a switch the agent reads ``reset_on_switch`` for the paper's ablations (Sec. VI): ``weights``
-re-initialises every network and optimizer, ``buffer`` empties the replay buffer.
+The ``auto`` threshold comes from a rule:
+
+- ``paper``: an absolute Gamma on the critic's value scale (the paper's -50 on DM Control, -6 / -20
+  for TD3 / SAC on the robot);
+- ``scale-free``: Gamma follows the reward's scale. ``V-`` and ``V+`` are the lowest and highest
+  discounted base return the spec's term bounds allow at the agent's gamma
+  (:meth:`rc_envs.RewardSpec.value_range`); the fit loss must lie ``fraction * (V+ - V-)`` below
+  the highest fit loss seen so far (the untrained critic's, or the worst the critic reached while
+  learning what a poor policy costs). On DM Control (task in [0, 1], gamma 0.999: V+ - V- = 1000)
+  with the fit loss near 0 before learning, ``fraction = 0.05`` is the paper's Gamma = -50; and it
+  needs no sign: a reward that is negative everywhere (Gymnasium's Pendulum) switches once the
+  policy's value has risen by that margin from its worst, where a fixed negative Gamma never fires.
+
+The transition says how phase 1 begins: ``hard`` (the paper: the full reward at once) or ``ramp``
+(the weights move linearly from ``r_b``'s to ``r``'s over ``ramp_steps`` env steps after the
+switch; for the default base group that is ``w_c`` raised from 0). On a switch the agent reads
+``reset_on_switch`` for the paper's ablations (Sec. VI): ``weights`` re-initialises every network
+and optimizer, ``buffer`` empties the replay buffer.
 """
 
 from __future__ import annotations
@@ -23,18 +39,39 @@ from rc_envs.spec import RewardSpec
 
 MODES = ("auto", "static", "off")
 RESETS = ("none", "weights", "buffer")
+RULES = ("paper", "scale-free")
+TRANSITIONS = ("hard", "ramp")
+
+
+def scale_free_margin(spec: RewardSpec, gamma: float, fraction: float) -> float:
+    """``fraction * (V+ - V-)``: the drop of the fit loss the ``scale-free`` rule asks for.
+
+    ``V-`` and ``V+`` are the extreme discounted base returns of ``spec`` at ``gamma``; raises
+    ``ValueError`` when a base term declares no bounds or ``fraction`` is not in (0, 1].
+    """
+    if not (isinstance(fraction, int | float) and 0 < fraction <= 1):
+        raise ValueError(f"the scale-free fraction must be in (0, 1], got {fraction!r}")
+    low, high = spec.value_range(spec.base_weights(), gamma)
+    if not high > low:
+        raise ValueError(f"the base reward's value range [{low}, {high}] is empty")
+    return float(fraction) * (high - low)
 
 
 class RewardCurriculum:
-    """Curriculum phase, switch rule and the reward weights the update uses.
+    """Curriculum phase, switch rule, transition and the reward weights the update uses.
 
     Args:
         spec: the environment's reward spec; phase 1 uses ``spec.weights()`` (the env's ``w_c``).
         mode: ``auto``, ``static`` or ``off``.
-        threshold: Gamma_CR of the ``auto`` rule.
-        patience: m, the number of consecutive checks below ``threshold`` the ``auto`` rule needs.
-        switch_step: the env step of the ``static`` rule.
+        threshold: Gamma of the ``auto`` mode's ``paper`` rule.
+        patience: m, the number of consecutive checks below the threshold ``auto`` needs.
+        switch_step: the env step of the ``static`` mode.
         reset_on_switch: ``none``, ``weights`` or ``buffer``.
+        rule: ``paper`` (absolute ``threshold``) or ``scale-free`` (``margin`` below the highest
+            fit loss seen; see the module docstring and :func:`scale_free_margin`).
+        margin: the fit-loss drop of the ``scale-free`` rule, on the critic's value scale.
+        transition: ``hard`` or ``ramp``.
+        ramp_steps: env steps of the ``ramp`` from ``r_b`` to ``r`` (0: a hard switch).
         device: device of the weight tensors returned by ``weights()``.
     """
 
@@ -46,36 +83,80 @@ class RewardCurriculum:
         patience: int = 20,
         switch_step: int | None = None,
         reset_on_switch: str = "none",
+        rule: str = "paper",
+        margin: float | None = None,
+        transition: str = "hard",
+        ramp_steps: int = 0,
         device: str | torch.device = "cpu",
     ):
         if mode not in MODES:
             raise ValueError(f"curriculum mode must be one of {MODES}, got {mode!r}")
         if reset_on_switch not in RESETS:
             raise ValueError(f"reset_on_switch must be one of {RESETS}, got {reset_on_switch!r}")
+        if rule not in RULES:
+            raise ValueError(f"switch rule must be one of {RULES}, got {rule!r}")
+        if transition not in TRANSITIONS:
+            raise ValueError(f"transition must be one of {TRANSITIONS}, got {transition!r}")
+        if isinstance(ramp_steps, bool) or not isinstance(ramp_steps, int) or ramp_steps < 0:
+            raise ValueError(f"ramp_steps must be an integer >= 0, got {ramp_steps!r}")
+        if mode == "off" and transition != "hard":
+            raise ValueError("a ramp needs a curriculum that switches (auto or static), not off")
         if mode == "auto":
-            if threshold is None or not math.isfinite(threshold):
-                raise ValueError(f"the auto curriculum needs a finite threshold, got {threshold!r}")
+            if rule == "paper" and (threshold is None or not math.isfinite(threshold)):
+                raise ValueError(f"the paper rule needs a finite threshold, got {threshold!r}")
+            if rule == "scale-free" and (
+                margin is None or not (math.isfinite(margin) and margin > 0)
+            ):
+                raise ValueError(f"the scale-free rule needs a positive margin, got {margin!r}")
             if int(patience) != patience or patience < 1:
                 raise ValueError(f"patience must be an integer >= 1, got {patience!r}")
         if mode == "static" and (switch_step is None or switch_step < 0):
             raise ValueError(f"the static curriculum needs a switch_step >= 0, got {switch_step!r}")
-        self.mode = mode
+        self.mode, self.rule, self.transition = mode, rule, transition
         self.threshold = threshold
+        self.margin = margin
         self.patience = int(patience)
         self.static_step = switch_step
         self.reset_on_switch = reset_on_switch
-        self._weights = (
-            torch.as_tensor(spec.base_weights(), dtype=torch.float32, device=device),
-            torch.as_tensor(spec.weights(), dtype=torch.float32, device=device),
-        )
+        self.ramp_steps = ramp_steps if transition == "ramp" else 0
+        self._base = torch.as_tensor(spec.base_weights(), dtype=torch.float32, device=device)
+        self._full = torch.as_tensor(spec.weights(), dtype=torch.float32, device=device)
         self.phase = 1 if mode == "off" else 0
         self.below = 0  # consecutive checks below the threshold (auto)
         self.switch_step: int | None = None  # env step at which phase 1 began (None: not yet / off)
         self.last_fit_loss: float | None = None
+        self.highest_fit_loss: float | None = None  # the scale-free rule's reference
+        self.last_step: int | None = None
+
+    @property
+    def current_threshold(self) -> float | None:
+        """Gamma of the ``auto`` mode's next comparison (None before any fit loss, or not auto)."""
+        if self.mode != "auto":
+            return None
+        if self.rule == "paper":
+            return self.threshold
+        if self.highest_fit_loss is None:
+            return None
+        return self.highest_fit_loss - self.margin
+
+    @property
+    def progress(self) -> float:
+        """How far the weights have moved from ``r_b``'s to ``r``'s: 0 in phase 0, 1 once phase 1
+        is fully in force (at the switch for ``hard``, ``ramp_steps`` after it for ``ramp``)."""
+        if self.phase == 0:
+            return 0.0
+        if self.switch_step is None or self.ramp_steps == 0:
+            return 1.0
+        return min(max((self.last_step - self.switch_step) / self.ramp_steps, 0.0), 1.0)
 
     def weights(self) -> torch.Tensor:
-        """Term weights of the current phase: ``r_cr = terms @ weights()`` (Eq. 2)."""
-        return self._weights[self.phase]
+        """Term weights of the update: ``r_cr = terms @ weights()`` (Eq. 2; mid-ramp a blend)."""
+        progress = self.progress
+        if progress == 0.0:
+            return self._base
+        if progress == 1.0:
+            return self._full
+        return self._base + progress * (self._full - self._base)
 
     def observe(self, step: int, fit_loss: float | None) -> bool:
         """One check at env step ``step``, offered the previous iteration's mean fit loss.
@@ -84,10 +165,16 @@ class RewardCurriculum:
         check below the threshold and restarts the count. Returns ``True`` iff the phase switched now.
         """
         self.last_fit_loss = fit_loss
+        self.last_step = int(step)
+        if fit_loss is not None and (
+            self.highest_fit_loss is None or fit_loss > self.highest_fit_loss
+        ):
+            self.highest_fit_loss = float(fit_loss)
         if self.phase == 1:
             return False
         if self.mode == "auto":
-            below = fit_loss is not None and fit_loss < self.threshold
+            threshold = self.current_threshold
+            below = fit_loss is not None and fit_loss < threshold
             self.below = self.below + 1 if below else 0
             switch = self.below >= self.patience
         else:  # static
@@ -103,11 +190,16 @@ class RewardCurriculum:
             "below": self.below,
             "switch_step": self.switch_step,
             "last_fit_loss": self.last_fit_loss,
+            "highest_fit_loss": self.highest_fit_loss,
+            "last_step": self.last_step,
         }
 
     def load_state_dict(self, state: dict) -> None:
-        """Restore from ``state_dict()``."""
+        """Restore from ``state_dict()`` (states of checkpoints from before the scale-free rule
+        and the ramp lack their two keys: those runs used neither)."""
         self.phase = int(state["phase"])
         self.below = int(state["below"])
         self.switch_step = state["switch_step"]
         self.last_fit_loss = state["last_fit_loss"]
+        self.highest_fit_loss = state.get("highest_fit_loss")
+        self.last_step = state.get("last_step")

@@ -104,3 +104,88 @@ def test_base_reward_subsets_enter_phase_0_at_their_full_reward_weight():
     assert c.weights().tolist() == pytest.approx([1.0, 0.25, 0.2, 0.0])
     c.observe(0, None)
     assert c.weights().tolist() == pytest.approx([1.0, 0.25, 0.2, 0.2])
+
+
+def test_scale_free_rule_needs_the_margin_below_the_highest_fit_loss_seen():
+    c = RewardCurriculum(SPEC, mode="auto", rule="scale-free", margin=10.0, patience=2)
+    assert c.current_threshold is None  # no fit loss yet
+    assert not c.observe(1000, None)
+    assert not c.observe(2000, 3.0)  # the reference: 3.0, threshold -7
+    assert c.current_threshold == -7.0
+    assert not c.observe(3000, 40.0)  # the critic learns the costs: J rises, so does Gamma
+    assert c.current_threshold == 30.0
+    assert not c.observe(4000, 29.0) and c.below == 1
+    assert not c.observe(5000, 30.0) and c.below == 0  # strict, and the count restarts
+    assert not c.observe(6000, 20.0)
+    assert c.observe(7000, 25.0)
+    assert c.switch_step == 7000
+
+
+def test_scale_free_rule_on_a_reward_that_is_negative_everywhere():
+    """A fixed negative Gamma never fires where J = -Q > 0 throughout (Pendulum's costs)."""
+    losses = [6.5, 30.0, 57.7, 80.0, 75.0, 60.0, 45.0, 30.0, 25.0]
+    paper = RewardCurriculum(SPEC, mode="auto", threshold=-50.0, patience=2)
+    scale = RewardCurriculum(SPEC, mode="auto", rule="scale-free", margin=40.0, patience=2)
+    fired = [scale.observe(1000 * (i + 1), loss) for i, loss in enumerate(losses)]
+    assert not any(paper.observe(1000 * (i + 1), loss) for i, loss in enumerate(losses))
+    assert fired.index(True) == 8  # 30 and 25: two checks below 80 - 40
+
+
+def test_ramp_moves_the_weights_linearly_over_ramp_steps_after_the_switch():
+    c = RewardCurriculum(SPEC, mode="static", switch_step=2000, transition="ramp", ramp_steps=4000)
+    base, full = [1.0, 0.25, 0.0], [1.0, 0.25, 0.5]
+    assert not c.observe(1000, None) and c.weights().tolist() == base
+    assert c.observe(2000, None)  # the switch: the ramp starts at 0
+    assert c.phase == 1 and c.progress == 0.0 and c.weights().tolist() == base
+    for step, progress in ((3000, 0.25), (4000, 0.5), (5000, 0.75)):
+        c.observe(step, None)
+        assert c.progress == progress
+        assert c.weights().tolist() == pytest.approx([1.0, 0.25, 0.5 * progress])
+    c.observe(6000, None)
+    assert c.progress == 1.0 and c.weights().tolist() == full
+    c.observe(7000, None)
+    assert c.weights().tolist() == full
+
+
+def test_hard_transition_is_the_full_reward_at_the_switch():
+    c = RewardCurriculum(SPEC, mode="static", switch_step=0, transition="hard", ramp_steps=5)
+    c.observe(0, None)
+    assert c.progress == 1.0 and c.weights().tolist() == [1.0, 0.25, 0.5]
+
+
+def test_state_roundtrip_mid_ramp_and_with_the_scale_free_reference():
+    kwargs = {"mode": "auto", "rule": "scale-free", "margin": 1.0, "patience": 1}
+    c = RewardCurriculum(SPEC, transition="ramp", ramp_steps=3000, **kwargs)
+    for step, loss in ((1000, 5.0), (2000, 3.0), (3000, 2.0)):
+        c.observe(step, loss)
+    assert c.switch_step == 2000 and c.highest_fit_loss == 5.0
+    d = RewardCurriculum(SPEC, transition="ramp", ramp_steps=3000, **kwargs)
+    d.load_state_dict(c.state_dict())
+    assert torch.equal(d.weights(), c.weights()) and d.progress == pytest.approx(1 / 3)
+    assert d.highest_fit_loss == 5.0
+    c.observe(4000, 1.0)
+    d.observe(4000, 1.0)
+    assert torch.equal(d.weights(), c.weights())
+
+
+def test_state_of_an_older_checkpoint_loads():
+    c = RewardCurriculum(SPEC, mode="auto", threshold=-1.0)
+    c.load_state_dict({"phase": 1, "below": 0, "switch_step": 5000, "last_fit_loss": -3.0})
+    assert c.weights().tolist() == [1.0, 0.25, 0.5] and c.highest_fit_loss is None
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"rule": "sometimes", "threshold": 1.0}, "switch rule"),
+        ({"rule": "scale-free"}, "margin"),
+        ({"rule": "scale-free", "margin": -1.0}, "margin"),
+        ({"rule": "paper"}, "threshold"),
+        ({"threshold": 1.0, "transition": "soft"}, "transition"),
+        ({"threshold": 1.0, "transition": "ramp", "ramp_steps": -1}, "ramp_steps"),
+        ({"mode": "off", "transition": "ramp", "ramp_steps": 10}, "ramp"),
+    ],
+)
+def test_bad_rule_and_transition_settings_raise(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        RewardCurriculum(SPEC, **{"mode": "auto", **kwargs})
