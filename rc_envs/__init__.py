@@ -30,7 +30,7 @@ from rc_envs.highway import register_highway_envs
 from rc_envs.interop import ConstraintCost, VectorReward
 from rc_envs.pusht import register_pusht_envs
 from rc_envs.robot import register_robot_envs
-from rc_envs.spec import RewardSpec
+from rc_envs.spec import RewardSpec, TermRange
 from rc_envs.wrappers import ActionPenalty, DecomposedReward
 
 __all__ = [
@@ -39,6 +39,7 @@ __all__ = [
     "ConstraintCost",
     "DecomposedReward",
     "RewardSpec",
+    "TermRange",
     "VectorReward",
     "reward_spec_of",
 ]

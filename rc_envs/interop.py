@@ -30,39 +30,25 @@ def _spec_of(env: Any) -> RewardSpec:
     return reward_spec_of(env)
 
 
-# Documented ranges of the terms of each rc_envs family (docs/envs.md); other terms are unbounded.
-TERM_BOUNDS: dict[str, dict[str, tuple[float, float]]] = {
-    "dmc": {"task": (0.0, 1.0), "action": (-1.0, 0.0)},
-    "robot": {
-        "goal": (0.0, 100.0),
-        "progress": (-1.0, 1.0),
-        "velocity": (-1.0, 1.0),
-        "action": (-1.0, 1.0),
-        "path": (-1.0, 1.0),
-    },
-    "pusht": {
-        "task": (0.0, 1.0),
-        "success": (0.0, 1.0),
-        "action": (-1.0, 0.0),
-        "smoothness": (-1.0, 0.0),
-    },
-}
-
-
 def reward_space_of(
     spec: RewardSpec,
     bounds: Mapping[str, tuple[float, float]] | None = None,
     dtype: type = np.float32,
 ) -> gym.spaces.Box:
-    """A Box with one entry per term in ``spec.terms`` order.
+    """A Box with one entry per term in ``spec.terms`` order: the values the term takes in a step.
 
-    Bounds come from ``bounds`` (term -> (low, high)), else from :data:`TERM_BOUNDS` for the
-    spec's family, else ``(-inf, inf)``.
+    Bounds come from ``bounds`` (term -> (low, high)), else from ``spec.bounds`` (a ``once``
+    term's entry is ``[min(0, low), max(0, high)]``: it is 0 on every other step), else
+    ``(-inf, inf)``.
     """
     unknown = set(bounds or {}) - set(spec.terms)
     if unknown:
         raise ValueError(f"bounds for unknown terms {sorted(unknown)}; terms: {list(spec.terms)}")
-    known = {**TERM_BOUNDS.get(spec.family or "", {}), **(bounds or {})}
+    known = {
+        name: (min(0.0, r.low), max(0.0, r.high)) if r.once else (r.low, r.high)
+        for name, r in spec.bounds.items()
+    }
+    known.update(bounds or {})
     low = np.array([known.get(name, (-np.inf, np.inf))[0] for name in spec.terms])
     high = np.array([known.get(name, (-np.inf, np.inf))[1] for name in spec.terms])
     return gym.spaces.Box(low.astype(dtype), high.astype(dtype), dtype=dtype)

@@ -12,13 +12,19 @@ A curriculum may also train its first phase on some constraint terms (the paper'
 subsets, App. A): ``base_constraints`` names them. They stay in the constraint group, so ``r`` is
 the same whatever the subset, and enter ``r_b`` at their full-reward weight ``w_c * constraint[k]``,
 so ``r_b`` is still a sub-sum of ``r``.
+
+Each term may declare its bounds (:class:`TermRange`): the values it takes per step, or once per
+episode for a sparse bonus or a terminal penalty. They give the range of discounted returns a critic
+can hold (:meth:`RewardSpec.value_range`), MO-Gymnasium's ``reward_space`` and the report's
+normalised scores.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
@@ -32,6 +38,51 @@ def check_weight(name: str, value: float) -> float:
     if not math.isfinite(value) or value < 0.0:
         raise ValueError(f"{name} must be a non-negative finite number, got {value!r}")
     return value
+
+
+@dataclass(frozen=True)
+class TermRange:
+    """The values a reward term takes: ``[low, high]`` per step, or, with ``once``, on at most one
+    step of an episode (a sparse bonus or a terminal penalty; 0 on every other step).
+
+    Raises ``ValueError`` unless ``low`` and ``high`` are finite with ``low <= high``.
+    """
+
+    low: float
+    high: float
+    once: bool = False
+
+    def __post_init__(self) -> None:
+        try:
+            low, high = float(self.low), float(self.high)
+        except (TypeError, ValueError):
+            low = high = math.nan
+        if not (math.isfinite(low) and math.isfinite(high) and low <= high):
+            raise ValueError(f"needs finite low <= high, got low={self.low!r}, high={self.high!r}")
+        if not isinstance(self.once, bool):
+            raise ValueError(f"once must be a bool, got {self.once!r}")
+        object.__setattr__(self, "low", low)
+        object.__setattr__(self, "high", high)
+
+
+BoundsLike = TermRange | tuple[float, float] | tuple[float, float, bool]
+"""A term's bounds as :class:`RewardSpec` accepts them: a TermRange, ``(low, high)`` or
+``(low, high, once)``."""
+
+
+def _term_range(name: str, value: BoundsLike) -> TermRange:
+    """``value`` as a TermRange; ``ValueError`` naming the term if it is none."""
+    if isinstance(value, TermRange):
+        return value
+    try:
+        return TermRange(*value)
+    except TypeError:
+        raise ValueError(
+            f"bounds of term {name!r} must be a TermRange, (low, high) or (low, high, once), "
+            f"got {value!r}"
+        ) from None
+    except ValueError as err:
+        raise ValueError(f"bounds of term {name!r}: {err}") from None
 
 
 @dataclass(frozen=True, repr=False)
@@ -49,6 +100,9 @@ class RewardSpec:
             ``w_c * constraint[k]`` (see :meth:`with_base_terms`).
         family: the environment family (``"dmc"``, ``"robot"``, ...) that picks the agents'
             per-family defaults; ``None`` for an env of no known family.
+        bounds: term -> :class:`TermRange` (or ``(low, high)`` / ``(low, high, once)``), the
+            values each term takes; a term left out has undeclared bounds. Kept in ``terms``
+            order; not shown in the repr.
     """
 
     terms: tuple[str, ...]
@@ -58,6 +112,7 @@ class RewardSpec:
     report_w_c: float = 1.0
     base_constraints: tuple[str, ...] = ()
     family: str | None = None
+    bounds: Mapping[str, TermRange] = field(default_factory=dict)
     _index: dict[str, int] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -87,6 +142,13 @@ class RewardSpec:
             )
         if self.family is not None and not (isinstance(self.family, str) and self.family):
             raise ValueError(f"family must be None or a non-empty str, got {self.family!r}")
+        stray = sorted(set(self.bounds) - set(terms))
+        if stray:
+            raise ValueError(f"bounds for unknown terms {stray}; terms: {list(terms)}")
+        bounds = {
+            name: _term_range(name, self.bounds[name]) for name in terms if name in self.bounds
+        }
+        object.__setattr__(self, "bounds", bounds)
         object.__setattr__(self, "base_constraints", base_constraints)
         object.__setattr__(self, "terms", terms)
         object.__setattr__(self, "base", base)
@@ -141,6 +203,67 @@ class RewardSpec:
             raise ValueError(f"unknown terms {sorted(unknown)}; known: {list(self.terms)}")
         moved = tuple(name for name in self.terms if name in set(names) and name in self.constraint)
         return replace(self, base_constraints=moved)
+
+    def value_range(self, weights: np.ndarray, gamma: float) -> tuple[float, float]:
+        """The lowest and highest discounted return of the reward ``terms @ weights`` that a critic
+        bootstrapping through truncation can hold.
+
+        Each term of nonzero weight ``w`` adds ``[min, max](w low, w high) / (1 - gamma)``, or that
+        range once for a ``once`` term. Raises ``ValueError`` for ``gamma`` outside ``[0, 1)``, a
+        weight vector of the wrong shape, or terms of nonzero weight without declared bounds.
+        """
+        gamma = float(gamma)
+        if not 0.0 <= gamma < 1.0:
+            raise ValueError(f"gamma must lie in [0, 1), got {gamma!r}")
+        weights = np.asarray(weights, dtype=np.float64)
+        if weights.shape != (self.n_terms,):
+            raise ValueError(f"weights must have shape ({self.n_terms},), got {weights.shape}")
+        used = [(name, float(w)) for name, w in zip(self.terms, weights, strict=True) if w != 0.0]
+        undeclared = [name for name, _ in used if name not in self.bounds]
+        if undeclared:
+            raise ValueError(
+                f"term(s) {undeclared} declare no bounds: pass bounds= to RewardSpec / "
+                "DecomposedReward"
+            )
+        low = high = 0.0
+        for name, w in used:
+            r = self.bounds[name]
+            lo, hi = sorted((w * r.low, w * r.high))
+            if not r.once:
+                lo, hi = lo / (1.0 - gamma), hi / (1.0 - gamma)
+            low, high = low + lo, high + hi
+        return low, high
+
+    def to_json(self) -> dict[str, Any]:
+        """The spec as JSON-ready builtins (what ``config.json`` records); see :meth:`from_json`."""
+        return {
+            "terms": list(self.terms),
+            "base": dict(self.base),
+            "constraint": dict(self.constraint),
+            "w_c": self.w_c,
+            "report_w_c": self.report_w_c,
+            "base_constraints": list(self.base_constraints),
+            "family": self.family,
+            "bounds": {name: asdict(r) for name, r in self.bounds.items()},
+        }
+
+    @classmethod
+    def from_json(cls, record: Mapping[str, Any]) -> RewardSpec:
+        """The spec that :meth:`to_json` wrote; a record without ``family`` or ``bounds`` (from
+        before they were recorded) gets ``None`` and undeclared bounds."""
+        return cls(
+            terms=tuple(record["terms"]),
+            base=record["base"],
+            constraint=record["constraint"],
+            w_c=record["w_c"],
+            report_w_c=record["report_w_c"],
+            base_constraints=tuple(record.get("base_constraints", ())),
+            family=record.get("family"),
+            bounds={
+                name: (r["low"], r["high"], r["once"])
+                for name, r in (record.get("bounds") or {}).items()
+            },
+        )
 
     def __repr__(self) -> str:
         extra = f", base_constraints={self.base_constraints!r}" if self.base_constraints else ""

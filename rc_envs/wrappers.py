@@ -18,7 +18,7 @@ import gymnasium as gym
 import numpy as np
 
 from rc_envs.actions import clip_action
-from rc_envs.spec import RewardSpec, check_weight
+from rc_envs.spec import BoundsLike, RewardSpec, TermRange, check_weight
 from rc_envs.terms import action_l1_penalty
 
 # terms_fn(obs, action, reward, next_obs, info) -> {term name: unweighted value}
@@ -35,7 +35,11 @@ class DecomposedReward(gym.Wrapper):
     before the wrapped env sees them; the terms see the clipped action.
 
     The spec is ``env.get_wrapper_attr("reward_spec")`` (``env.unwrapped`` is the wrapped env);
-    give it a ``family`` (``RewardSpec(..., family="robot")``) to pick that family's agent defaults.
+    give it a ``family`` (``RewardSpec(..., family="robot")``) to pick that family's agent defaults,
+    and the terms' bounds, ``RewardSpec(..., bounds={"speed": (0, 1), "bonus": (0, 10, True)})``:
+    ``(low, high)`` per step, or ``(low, high, True)`` for a term nonzero on at most one step of an
+    episode. Bounds give ``VectorReward`` its ``reward_space``, the report its normalised scores
+    and the agents a value scale (``RewardSpec.value_range``).
     """
 
     def __init__(self, env: gym.Env, terms_fn: TermsFn, spec: RewardSpec):
@@ -78,8 +82,9 @@ class ActionPenalty(DecomposedReward):
 
     The action is first scaled by ``max(|low|, |high|)`` per dimension, so the ``action`` term lies
     in ``[-1, 0]`` for any finite Box (for ``[-1, 1]`` actions it is exactly ``-||a||_1 / d``).
-    Spec: terms ``("task", "action")``, base ``{task: 1}``, constraint ``{action: 1}``, and
-    ``family`` (default ``None``: no family's agent defaults).
+    Spec: terms ``("task", "action")``, base ``{task: 1}``, constraint ``{action: 1}``, ``family``
+    (default ``None``: no family's agent defaults) and bounds ``action`` [-1, 0] and ``task``
+    ``task_bounds``, the range of the env's own reward (default ``None``: undeclared).
     """
 
     def __init__(
@@ -88,6 +93,7 @@ class ActionPenalty(DecomposedReward):
         w_c: float = 1.0,
         report_w_c: float = 1.0,
         family: str | None = None,
+        task_bounds: BoundsLike | None = None,
     ):
         space = env.action_space
         if not isinstance(space, gym.spaces.Box) or not space.is_bounded():
@@ -98,6 +104,9 @@ class ActionPenalty(DecomposedReward):
         def terms_fn(obs, action, reward, next_obs, info):
             return {"task": reward, "action": action_l1_penalty(action / scale)}
 
+        bounds: dict[str, BoundsLike] = {"action": TermRange(-1.0, 0.0)}
+        if task_bounds is not None:
+            bounds["task"] = task_bounds
         spec = RewardSpec(
             terms=("task", "action"),
             base={"task": 1.0},
@@ -105,5 +114,6 @@ class ActionPenalty(DecomposedReward):
             w_c=check_weight("w_c", w_c),
             report_w_c=report_w_c,
             family=family,
+            bounds=bounds,
         )
         super().__init__(env, terms_fn, spec)

@@ -11,11 +11,13 @@ from dm_control import suite
 from dm_control.rl.control import PhysicsError
 
 from rc_envs.actions import clip_unit_action
-from rc_envs.spec import RewardSpec, check_weight
+from rc_envs.spec import RewardSpec, TermRange, check_weight
 
 
 def dmc_reward_spec(w_c: float = 1.0) -> RewardSpec:
-    """The DM Control spec: base ``{task: 1}``, constraint ``{action: 1}``, report_w_c 1, family "dmc"."""
+    """The DM Control spec: base ``{task: 1}``, constraint ``{action: 1}``, report_w_c 1, family
+    "dmc"; bounds: task [0, 1] (every suite reward is a ``rewards.tolerance`` product), action
+    [-1, 0]."""
     return RewardSpec(
         terms=("task", "action"),
         base={"task": 1.0},
@@ -23,6 +25,7 @@ def dmc_reward_spec(w_c: float = 1.0) -> RewardSpec:
         w_c=w_c,
         report_w_c=1.0,
         family="dmc",
+        bounds={"task": TermRange(0.0, 1.0), "action": TermRange(-1.0, 0.0)},
     )
 
 

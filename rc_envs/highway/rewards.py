@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rc_envs.spec import RewardSpec
+from rc_envs.spec import RewardSpec, TermRange
 from rc_envs.terms import action_l1_penalty
 
 HIGHWAY_TERMS: tuple[str, ...] = (
@@ -41,6 +41,18 @@ RIGHT_LANE_WEIGHT = 0.25
 LANE_CENTERING_COST = 4.0  # highway-env's racetrack: 1 / (1 + 4 y^2)
 REPORT_W_C = 1.0
 FAMILY = "highway"
+# The terminal penalties once per episode (they end it); the others per step, for actions in
+# [-1, 1]^d. lane_centering never reaches -1 but comes arbitrarily close.
+BOUNDS: dict[str, TermRange] = {
+    "progress": TermRange(0.0, 1.0),
+    "collision": TermRange(-1.0, 0.0, once=True),
+    "offroad": TermRange(-1.0, 0.0, once=True),
+    "right_lane": TermRange(-1.0, 0.0),
+    "lane_centering": TermRange(-1.0, 0.0),
+    "lane_change": TermRange(-1.0, 0.0),
+    "action": TermRange(-1.0, 0.0),
+    "jerk": TermRange(-1.0, 0.0),
+}
 
 
 def highway_spec(w_c: float = 1.0) -> RewardSpec:
@@ -57,6 +69,7 @@ def highway_spec(w_c: float = 1.0) -> RewardSpec:
         w_c=w_c,
         report_w_c=REPORT_W_C,
         family=FAMILY,
+        bounds={name: BOUNDS[name] for name in HIGHWAY_TERMS},
     )
 
 
@@ -69,6 +82,7 @@ def racetrack_spec(w_c: float = 1.0) -> RewardSpec:
         w_c=w_c,
         report_w_c=REPORT_W_C,
         family=FAMILY,
+        bounds={name: BOUNDS[name] for name in RACETRACK_TERMS},
     )
 
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rc_envs.spec import RewardSpec
+from rc_envs.spec import RewardSpec, TermRange
 
 TERMS: tuple[str, ...] = ("task", "success", "action", "smoothness")
 # Reaching the goal must beat hovering just below the threshold, worth at most
@@ -16,10 +16,18 @@ TERMS: tuple[str, ...] = ("task", "success", "action", "smoothness")
 SUCCESS_WEIGHT = 100.0
 SUCCESS_COVERAGE = 0.95  # PushT's threshold ("coverage > 95 %")
 REPORT_W_C = 1.0
+# success once per episode (it terminates); the others per step, for actions in [-1, 1]^2.
+BOUNDS: dict[str, TermRange] = {
+    "task": TermRange(0.0, 1.0),
+    "success": TermRange(0.0, 1.0, once=True),
+    "action": TermRange(-1.0, 0.0),
+    "smoothness": TermRange(-1.0, 0.0),
+}
 
 
 def spec(w_c: float = 1.0) -> RewardSpec:
-    """The RewardSpec: base {task: 1, success: 100}, constraint {action: 1, smoothness: 1}."""
+    """The RewardSpec: base {task: 1, success: 100}, constraint {action: 1, smoothness: 1};
+    family ``"pusht"``, bounds ``BOUNDS``."""
     return RewardSpec(
         terms=TERMS,
         base={"task": 1.0, "success": SUCCESS_WEIGHT},
@@ -27,6 +35,7 @@ def spec(w_c: float = 1.0) -> RewardSpec:
         w_c=w_c,
         report_w_c=REPORT_W_C,
         family="pusht",
+        bounds=BOUNDS,
     )
 
 

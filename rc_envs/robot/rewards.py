@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rc_envs.spec import RewardSpec
+from rc_envs.spec import RewardSpec, TermRange
 
 TERMS: tuple[str, ...] = ("goal", "progress", "velocity", "action", "path")
 GOAL_REWARD = 100.0
@@ -18,6 +18,14 @@ V_REF = 1.2
 V_MAX = 1.5
 D_TRACK_MAX = 5.0
 REPORT_W_C = 0.1
+# goal once per episode (it terminates); the others per step, on v in [0, V_MAX], a in [-1, 1]^2.
+BOUNDS: dict[str, TermRange] = {
+    "goal": TermRange(0.0, GOAL_REWARD, once=True),
+    "progress": TermRange(-1.0, 1.0),
+    "velocity": TermRange(-1.0, 1.0),
+    "action": TermRange(-1.0, 1.0),
+    "path": TermRange(-1.0, 1.0),
+}
 # The paper's base-reward subsets (appendix "Mobile robot base reward"): terms added to
 # {goal, progress}.
 BASE_SUBSETS: dict[str, tuple[str, ...]] = {
@@ -32,7 +40,7 @@ BASE_SUBSETS: dict[str, tuple[str, ...]] = {
 def spec(w_c: float = REPORT_W_C, base_terms: str = "gp") -> RewardSpec:
     """The RewardSpec: base {goal: 1, progress: 0.25}, constraint {velocity, action, path: 1}.
 
-    Family ``"robot"``. ``base_terms`` in ``BASE_SUBSETS`` adds constraint terms to the base
+    Family ``"robot"``, bounds ``BOUNDS``. ``base_terms`` in ``BASE_SUBSETS`` adds constraint terms to the base
     reward ``r_b`` at their full-reward weight ``w_c``; the full reward ``r`` is the same for every
     subset.
     """
@@ -45,6 +53,7 @@ def spec(w_c: float = REPORT_W_C, base_terms: str = "gp") -> RewardSpec:
         w_c=w_c,
         report_w_c=REPORT_W_C,
         family="robot",
+        bounds=BOUNDS,
     )
     return s.with_base_terms(BASE_SUBSETS[base_terms])
 
