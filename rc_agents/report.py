@@ -219,15 +219,22 @@ class Group:
         """Run -> normalised ``return_report_last`` (see ``rc_agents.scores``), None if undefined.
 
         The episode length is the family's, or the env's ``time_limit`` kwarg, cut by a
-        ``max_episode_steps`` kwarg (``gym.make``'s truncation) where that is shorter."""
+        ``max_episode_steps`` kwarg (``gym.make``'s truncation) where that is shorter. The term
+        bounds are the spec record's, or, in a record from before it held them, the env's
+        registered spec's."""
         limits = (
             self.settings.get("env_kwargs.time_limit")
             or scores.EPISODE_STEPS.get(str(self.family)),
             self.settings.get("env_kwargs.max_episode_steps"),
         )
         known = [int(x) for x in limits if x is not None]
-        steps = min(known) if known else None
-        bounds = scores.return_bounds(self.spec, self.family, steps) if self.spec else None
+        if not known or not self.spec:
+            return None
+        term_bounds = scores.recorded_bounds(self.spec)
+        if term_bounds is None:
+            config = json.loads((self.runs[0].path / "config.json").read_text(encoding="utf-8"))
+            term_bounds = scores.registered_bounds(self.env_id, config.get("env_kwargs") or {})
+        bounds = scores.return_bounds(self.spec, term_bounds, min(known))
         if bounds is None:
             return None
 

@@ -56,11 +56,21 @@ def test_vector_reward_space_bounds():
     dmc = VectorReward(gym.make(CARTPOLE)).reward_space
     np.testing.assert_array_equal(dmc.low, [0.0, -1.0])
     np.testing.assert_array_equal(dmc.high, [1.0, 0.0])
-    # ActionPenalty has no family: unknown bounds are infinite, given ones are used.
+    # A once-term's entry is its range on any step: 0 on all but one.
+    robot = VectorReward(gym.make("rc_envs/MobileRobot-v0")).reward_space
+    np.testing.assert_array_equal(robot.low, [0.0, -1.0, -1.0, -1.0, -1.0])
+    np.testing.assert_array_equal(robot.high, [100.0, 1.0, 1.0, 1.0, 1.0])
+    spec = RewardSpec(("a", "b"), {"a": 1.0}, {"b": 1.0}, bounds={"a": (2.0, 5.0, True)})
+    space = reward_space_of(spec)
+    np.testing.assert_array_equal(space.low, [0.0, -np.inf])
+    np.testing.assert_array_equal(space.high, [5.0, np.inf])
+    # ActionPenalty declares its action term only: the env's own reward is unbounded unless given;
+    # bounds= overrides the spec's.
     pendulum = ActionPenalty(gym.make("Pendulum-v1"))
-    space = VectorReward(pendulum, bounds={"action": (-1.0, 0.0)}).reward_space
-    np.testing.assert_array_equal(space.low, [-np.inf, -1.0])
-    np.testing.assert_array_equal(space.high, [np.inf, 0.0])
+    np.testing.assert_array_equal(VectorReward(pendulum).reward_space.low, [-np.inf, -1.0])
+    space = reward_space_of(pendulum.reward_spec, bounds={"task": (-17.0, 0.0), "action": (-2, 0)})
+    np.testing.assert_array_equal(space.low, [-17.0, -2.0])
+    np.testing.assert_array_equal(space.high, [0.0, 0.0])
     with pytest.raises(ValueError, match="unknown terms"):
         reward_space_of(rc_envs.reward_spec_of(pendulum), bounds={"speed": (0.0, 1.0)})
 
@@ -144,7 +154,7 @@ def test_an_env_without_reward_spec_is_a_type_error(wrapper):
         wrapper("rc_envs/cartpole-swingup-v0")
 
 
-def test_a_custom_spec_without_family_has_unbounded_terms():
+def test_a_custom_spec_without_bounds_has_unbounded_terms():
     spec = RewardSpec(terms=("a", "b"), base={"a": 1.0}, constraint={"b": 2.0})
     space = reward_space_of(spec)
     assert space.shape == (2,) and not space.is_bounded()

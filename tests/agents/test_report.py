@@ -14,23 +14,14 @@ import tyro
 
 from rc_agents import figures, paper_results, report, scores
 from rc_agents.runlog import summarize
+from rc_envs.dmc import dmc_reward_spec
+from rc_envs.pusht import rewards as pusht_rewards
+from rc_envs.robot import rewards as robot_rewards
 
-DMC_SPEC = {
-    "terms": ["task", "action"],
-    "base": {"task": 1.0},
-    "constraint": {"action": 1.0},
-    "w_c": 1.0,
-    "report_w_c": 1.0,
-    "base_constraints": [],
-}
-ROBOT_SPEC = {
-    "terms": ["goal", "progress", "velocity", "action", "path"],
-    "base": {"goal": 1.0, "progress": 0.25},
-    "constraint": {"velocity": 1.0, "action": 1.0, "path": 1.0},
-    "w_c": 0.1,
-    "report_w_c": 0.1,
-    "base_constraints": [],
-}
+DMC_SPEC = dmc_reward_spec(1.0).to_json()
+ROBOT_SPEC = robot_rewards.spec(0.1).to_json()
+# The records of runs written before config.json held family and bounds (the published runs).
+OLD_KEYS = ("terms", "base", "constraint", "w_c", "report_w_c", "base_constraints")
 TEX = Path(__file__).resolve().parents[3] / "shared" / "paper" / "curriculum-rl-complex-rewards.tex"
 
 
@@ -383,26 +374,59 @@ def test_switch_table_marks_seeds_that_switched(tmp_path):
 
 
 def test_normalisation_bounds_from_the_spec():
-    assert scores.return_bounds(DMC_SPEC, "dmc") == (-1000.0, 1000.0)
+    dmc, robot = scores.recorded_bounds(DMC_SPEC), scores.recorded_bounds(ROBOT_SPEC)
+    assert scores.return_bounds(DMC_SPEC, dmc, 1000) == (-1000.0, 1000.0)
     assert scores.normalise(0.0, (-1000.0, 1000.0)) == 0.5
-    assert scores.return_bounds(ROBOT_SPEC, "robot") == pytest.approx((-165.0, 265.0))
-    assert scores.return_bounds(ROBOT_SPEC, "robot", 100) == pytest.approx((-55.0, 155.0))
+    assert scores.return_bounds(ROBOT_SPEC, robot, 300) == pytest.approx((-165.0, 265.0))
+    assert scores.return_bounds(ROBOT_SPEC, robot, 100) == pytest.approx((-55.0, 155.0))
+    pusht = pusht_rewards.spec().to_json()
+    assert scores.return_bounds(pusht, scores.recorded_bounds(pusht), 300) == (-600.0, 400.0)
     # the report weight, not the training weight, sets the bounds
-    assert scores.return_bounds({**DMC_SPEC, "w_c": 0.0}, "dmc") == (-1000.0, 1000.0)
-    assert scores.return_bounds({**DMC_SPEC, "report_w_c": 0.5}, "dmc") == (-500.0, 1000.0)
-    assert scores.return_bounds(DMC_SPEC, None) is None
-    assert scores.return_bounds({**DMC_SPEC, "terms": ["task", "new"]}, "dmc") is None
+    assert scores.return_bounds({**DMC_SPEC, "w_c": 0.0}, dmc, 1000) == (-1000.0, 1000.0)
+    assert scores.return_bounds({**DMC_SPEC, "report_w_c": 0.5}, dmc, 1000) == (-500.0, 1000.0)
+    assert scores.return_bounds(DMC_SPEC, {}, 1000) is None
+    # a term without bounds counts only where it has a weight
+    assert scores.return_bounds(DMC_SPEC, {"task": dmc["task"]}, 1000) is None
+    assert scores.return_bounds({**DMC_SPEC, "report_w_c": 0.0}, {"task": dmc["task"]}, 10) == (
+        0.0,
+        10.0,
+    )
+
+
+def test_bounds_of_old_records_come_from_the_registered_env():
+    old = {k: DMC_SPEC[k] for k in OLD_KEYS}
+    assert scores.recorded_bounds(old) is None
+    assert scores.recorded_bounds({**DMC_SPEC, "bounds": {}}) == {}
+    bounds = scores.registered_bounds("rc_envs/finger-spin-v0", {})
+    assert bounds == scores.recorded_bounds(DMC_SPEC)
+    robot = scores.registered_bounds("rc_envs/MobileRobot-v0", {"time_limit": 50})
+    assert robot == scores.recorded_bounds(ROBOT_SPEC)
+    assert scores.registered_bounds("rc_envs/NoSuchEnv-v0", {}) == {}
+    assert scores.registered_bounds("no_such_module:Env-v0", {}) == {}
+
+
+@pytest.mark.parametrize("record", ["new", "old"])
+def test_report_normalises_old_and_new_records_alike(tmp_path, record):
+    d = write_run(tmp_path, "a", late={"task": 500.0, "action": -100.0}, total=200_000)
+    if record == "old":
+        config = json.loads((d / "config.json").read_text())
+        config["reward_spec"] = {k: DMC_SPEC[k] for k in OLD_KEYS}
+        (d / "config.json").write_text(json.dumps(config))
+    (group,) = report.group_runs(report.load_runs(tmp_path))
+    assert group.normalised()(group.runs[0]) == pytest.approx((400 + 1000) / 2000)
+    # a record that declares no bounds has no normalised value, whatever the env declares now
+    config = json.loads((d / "config.json").read_text())
+    config["reward_spec"] = {**DMC_SPEC, "bounds": {}}
+    (d / "config.json").write_text(json.dumps(config))
+    assert report.group_runs(report.load_runs(tmp_path))[0].normalised() is None
 
 
 def test_normalisation_ranges_follow_the_envs():
     from rc_envs.robot import env as robot_env
-    from rc_envs.robot import rewards
 
-    spec = rewards.spec()
-    assert set(scores.TERM_RANGES["robot"]) == set(spec.terms)
-    assert scores.TERM_RANGES["robot"]["goal"].high == rewards.GOAL_REWARD
     assert scores.EPISODE_STEPS["robot"] == robot_env.MAX_EPISODE_STEPS
-    assert rewards.spec(0.5).report_w_c == ROBOT_SPEC["report_w_c"]
+    assert scores.recorded_bounds(ROBOT_SPEC)["goal"].high == robot_rewards.GOAL_REWARD
+    assert robot_rewards.spec(0.5).report_w_c == ROBOT_SPEC["report_w_c"]
 
 
 def test_family_table_derives_r_b_and_r_c_from_the_terms(tmp_path):

@@ -190,6 +190,7 @@ def test_per_family_defaults_are_resolved_and_written_to_config(tmp_path):
         run.open()
         config = json.loads((tmp_path / f"cfg{i}" / "config.json").read_text())
         assert {k: config[k] for k in expected} == expected
+        assert config["reward_spec"] == run.spec.to_json()  # bounds and family included
         run.bar.close()
         run.logger.close()
         run.env.close()
