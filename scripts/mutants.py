@@ -71,10 +71,10 @@ MUTANTS = [
            "tests/agents/test_session.py::test_checkpoint_then_resume_equals_an_uninterrupted_run"),
     Mutant("TD3 target smoothing noise not scaled to the action range", "rc_agents/rc_td3.py",
            "next_obs) + noise * self.actor.action_scale", "next_obs) + noise",
-           "tests/agents/test_trace.py"),
+           "tests/agents/test_td3_targets.py"),
     Mutant("TD3 actor target never moves (Polyak removed)", "rc_agents/rc_td3.py",
            "            polyak(self.actor_target, self.actor, a.tau)\n", "",
-           "tests/agents/test_trace.py"),
+           "tests/agents/test_td3_targets.py"),
     Mutant("SB3TermReplayBuffer.set_weights is a no-op", "rc_agents/sb3.py",
            "        self._weights = w.astype(np.float32)\n", "",
            "tests/agents/test_sb3.py::test_sampled_rewards_after_a_switch_are_the_terms_at_the_new_weights"),
@@ -97,7 +97,7 @@ def git(*args: str, cwd: Path = ROOT) -> str:
     ).stdout
 
 
-def pytest(tree: Path, tests: list[str], timeout: float) -> tuple[int, str]:
+def pytest(tree: Path, tests: list[str], timeout: float, verbose: bool = False) -> tuple[int, str]:
     """Run pytest on ``tests`` in ``tree`` (its code imported, not this checkout's)."""
     env = {**os.environ, "PYTHONPATH": str(tree), "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
     env["PYOPENGL_PLATFORM"] = env.get("PYOPENGL_PLATFORM", env["MUJOCO_GL"])
@@ -110,6 +110,8 @@ def pytest(tree: Path, tests: list[str], timeout: float) -> tuple[int, str]:
     except subprocess.TimeoutExpired:
         return -1, f"timed out after {timeout:.0f} s"
     lines = (proc.stdout + proc.stderr).strip().splitlines()
+    if verbose and proc.returncode != 0:
+        print("\n".join(lines[-40:]))
     return proc.returncode, lines[-1] if lines else ""
 
 
@@ -155,7 +157,7 @@ def run_all(tree: Path, mutants: list[Mutant], args: argparse.Namespace) -> int:
     if not args.no_baseline:
         tests = list(dict.fromkeys(t for m in mutants for t in m.tests.split()))
         t0 = time.perf_counter()
-        rc, last = pytest(tree, tests, args.timeout * 2)
+        rc, last = pytest(tree, tests, args.timeout * 2, verbose=True)
         print(f"baseline ({time.perf_counter() - t0:.0f} s): {last}")
         if rc != 0:
             print("mutants: the tests fail without a mutation; fix them first", file=sys.stderr)

@@ -1,4 +1,9 @@
-"""RC-TD3 (and, in the slow suite, RC-SAC) learn cartpole-swingup: a real margin over random."""
+"""The agents' TD3 (and, in the slow suite, SAC) beat a random policy on cartpole-swingup.
+
+These runs train on the task term alone (w_c = 0, curriculum off): they check the RL core, not the
+curriculum, whose learning test is ``test_curriculum_learning.py``; the replay ratio is counted in
+``test_replay_ratio.py``.
+"""
 
 from __future__ import annotations
 

@@ -264,13 +264,26 @@ def test_w_c_scales_only_the_constraint():
         assert terms["action"] == pytest.approx(-0.4)
 
 
-def test_stable_baselines3_td3_learns_unchanged():
+def test_stable_baselines3_td3_trains_unchanged():
+    """SB3's TD3 on an rc_envs ID as is: it stores the full reward r = task + w_c action (negative
+    where the action cost outweighs the task, which alone is >= 0) and takes its gradient steps."""
+    import torch
     from stable_baselines3 import TD3
 
     env = gym.make("rc_envs/cartpole-swingup-v0", w_c=0.5)
-    model = TD3("MlpPolicy", env, learning_starts=500, seed=0, verbose=0)
-    model.learn(2000)
-    assert model.num_timesteps == 2000
+    small = {"batch_size": 64, "policy_kwargs": {"net_arch": [64, 64]}}
+    model = TD3("MlpPolicy", env, learning_starts=500, seed=0, verbose=0, **small)
+    before = [p.detach().clone() for p in model.actor.parameters()]
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # several threads only contend on a busy CPU
+    try:
+        model.learn(1000)
+    finally:
+        torch.set_num_threads(threads)
+    assert model.num_timesteps == 1000 and model._n_updates == 500
+    assert not all(map(torch.equal, before, model.actor.parameters()))
+    rewards = model.replay_buffer.rewards[:1000, 0]
+    assert rewards.min() < 0 and rewards.min() >= -0.5 - 1e-6 and rewards.max() <= 1.0
     action, _ = model.predict(env.reset(seed=0)[0], deterministic=True)
     assert env.action_space.contains(action)
 

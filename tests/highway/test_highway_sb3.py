@@ -20,7 +20,9 @@ def one_torch_thread():
     torch.set_num_threads(threads)
 
 
-def test_td3_learns_a_few_steps():
+def test_td3_trains_a_few_steps():
+    """SB3's TD3 as is: 100 gradient steps after its 100-step warm-up move the actor, and its
+    buffer holds the env's rewards, finite."""
     env = gym.make("rc_envs/highway-v0", time_limit=50)
     model = sb3.TD3(
         "MlpPolicy",
@@ -31,8 +33,12 @@ def test_td3_learns_a_few_steps():
         seed=0,
         device="cpu",
     )
+    before = [p.detach().clone() for p in model.actor.parameters()]
     model.learn(200)
-    assert model.num_timesteps == 200
+    assert model.num_timesteps == 200 and model._n_updates == 100
+    assert not all(map(torch.equal, before, model.actor.parameters()))
+    rewards = model.replay_buffer.rewards[:200, 0]
+    assert np.isfinite(rewards).all() and rewards.std() > 0
     obs, _ = env.reset(seed=0)
     action, _ = model.predict(obs, deterministic=True)
     assert action.shape == (2,) and np.isfinite(action).all()

@@ -1,0 +1,98 @@
+"""The curriculum learns on a cheap task: phase 0 learns the base reward, the auto switch fires,
+phase 1 keeps the base return within a margin while the constraint term improves.
+
+The task (``Track-v0``, a ``DecomposedReward`` toy): each step shows a target ``g ~ U[-1, 1]``; the
+base term ``1 - (a - g)^2`` asks for ``a = g``, the constraint term ``-a^2`` for small actions.
+The full reward ``r_b + w_c r_c`` is maximised by ``a = g / (1 + w_c)``: at ``w_c = 0.5`` that costs
+``(g / 3)^2`` of base reward per step (about -0.37 per 10-step episode) and saves ``5/9 g^2`` of
+action cost (+1.85 per episode). 10-step episodes, gamma 0.5: a learned critic has
+``Q(s, pi(s)) ~ 2``, so the fit loss ``-Q`` goes from about 0 (untrained) to about -2 (fitted); the
+switch threshold -1.75 asks for a base error below about 0.1 per step (TD3 and SAC fit to about
+-1.85 before the switch).
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from rc_agents import rc_sac, rc_td3
+from rc_agents.runlog import read_metrics
+from rc_envs import DecomposedReward, RewardSpec
+
+EPISODE = 10
+
+
+class Targets(gym.Env):
+    """obs = a target in [-1, 1], drawn anew every step; the env's own reward is 0."""
+
+    def __init__(self):
+        self.observation_space = gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
+
+    def _target(self):
+        self.g = self.np_random.uniform(-1, 1, 1).astype(np.float32)
+        return self.g.copy()
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        return self._target(), {}
+
+    def step(self, action):
+        info = {"target": float(self.g[0])}
+        return self._target(), 0.0, False, False, info
+
+
+def track(w_c: float = 0.5) -> gym.Env:
+    spec = RewardSpec(
+        terms=("track", "effort"), base={"track": 1.0}, constraint={"effort": 1.0}, w_c=w_c
+    )
+
+    def terms(obs, action, reward, next_obs, info):
+        a = float(action[0])
+        return {"track": 1.0 - (a - info["target"]) ** 2, "effort": -(a**2)}
+
+    env = gym.wrappers.TimeLimit(Targets(), EPISODE)
+    return DecomposedReward(env, terms, spec)
+
+
+if "Track-v0" not in gym.registry:
+    gym.register("Track-v0", entry_point=track)
+TRACK = "tests.agents.test_curriculum_learning:Track-v0"
+
+
+def train(module, tmp_path, seed: int = 1) -> tuple[list[dict], dict]:
+    """Episodes and summary of a 5000-step auto-curriculum run (10-20 s on one core)."""
+    args = module.Args(
+        env_id=TRACK, total_timesteps=5_000, steps_per_iter=250, learning_starts=500,
+        batch_size=64, hidden=(64, 64), gamma=0.5, learning_rate=1e-3,
+        curriculum="auto", switch_threshold=-1.75, switch_patience=3,
+        eval_every=0, checkpoint_every=0, runs_dir=str(tmp_path), run_name="track",
+        progress=False, seed=seed,
+    )  # fmt: skip
+    summary = module.main(args)
+    return read_metrics(tmp_path / "track", "episode"), summary
+
+
+def mean(episodes: list[dict], key: str) -> float:
+    return float(np.mean([e[key] for e in episodes]))
+
+
+@pytest.mark.parametrize("module", [rc_td3, rc_sac], ids=["td3", "sac"])
+def test_phase_0_learns_the_base_reward_switches_and_phase_1_keeps_it(module, tmp_path):
+    episodes, summary = train(module, tmp_path)
+    switch = summary["switch_step"]
+    assert switch is not None and 1_000 < switch <= 3_500, switch  # fired, with time left
+    warm_up = [e for e in episodes if e["step"] <= 500]
+    phase0 = [e for e in episodes if e["phase"] == 0 and switch - 500 < e["step"] <= switch]
+    phase1 = [e for e in episodes if e["step"] > 4_000]  # the last 1000 steps
+    assert all(e["phase"] == 1 for e in phase1)
+    # Phase 0: from random actions (base return about 10 (1 - 2/3) = 3.3) to near the maximum 10
+    # (SAC's episodes explore with its stochastic policy: 8.5 to 9 when it switches).
+    assert mean(warm_up, "return_base") < 5
+    assert mean(phase0, "return_base") > 8
+    # Phase 1: the base return stays within 1.0 of phase 0's (the optimum gives up 0.37) ...
+    assert mean(phase1, "return_base") > mean(phase0, "return_base") - 1.0
+    # ... while the action cost falls (phase 0's optimum: -10/3; the full reward's: -1.48).
+    assert mean(phase1, "term/effort") > mean(phase0, "term/effort") + 0.8
