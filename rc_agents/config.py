@@ -19,6 +19,8 @@ from typing import Any, Literal
 
 import torch
 
+from rc_agents.curriculum import RULES, TRANSITIONS
+
 
 @dataclass
 class TrainArgs:
@@ -53,14 +55,26 @@ class TrainArgs:
     """discount factor (default per family: see the description above)."""
     curriculum: Literal["auto", "static", "off"] = "auto"
     """reward curriculum: auto switch, static switch at --switch-step, or off (full reward)."""
+    switch_rule: Literal["paper", "scale-free"] | None = None
+    """where the auto switch's threshold comes from: paper (an absolute --switch-threshold; the
+    default where the family has the paper's value: dmc, robot) or scale-free (derived from the
+    reward's term bounds and gamma; the default everywhere else). See docs/agents.md."""
     switch_threshold: float | None = None
-    """Gamma_CR of the auto switch: the fit loss must stay below it (default per family)."""
+    """Gamma_CR of the paper rule: the fit loss must stay below it (default per family)."""
+    switch_fraction: float | None = None
+    """rho of the scale-free rule: the fit loss must lie rho * (V+ - V-) below the highest fit
+    loss seen, V+- the extreme discounted base returns the bounds allow (default 0.05)."""
     switch_patience: int = 20
     """m: consecutive iterations with fit loss below the threshold before the auto switch."""
     switch_step: int | None = None
     """env step of the static switch (required with --curriculum static; the paper: T/8, T/3, T/2)."""
     reset_on_switch: Literal["none", "weights", "buffer"] = "none"
     """ablation: on the switch re-initialise all networks and optimizers, or empty the buffer."""
+    transition: Literal["hard", "ramp"] = "hard"
+    """how phase 1 begins: hard (the paper: the full reward at once) or ramp (the weights move
+    linearly from r_b's to r's, i.e. w_c rises from 0, over --ramp-steps env steps)."""
+    ramp_steps: int | None = None
+    """K: env steps of the ramp after the switch (default 100000; --transition ramp only)."""
     eval_every: int = 100
     """deterministic evaluation every this many iterations (0: never)."""
     eval_episodes: int = 5
@@ -87,6 +101,9 @@ class TrainArgs:
 class ConfigError(ValueError):
     """A flag value the agents cannot run with; raised before any work."""
 
+
+DEFAULT_SWITCH_FRACTION = 0.05  # the paper's TD3 thresholds are about 5 % of V+ (docs/agents.md)
+DEFAULT_RAMP_STEPS = 100_000
 
 # Flags that cannot change a run's results: accepted next to --resume.
 RESUMABLE_FLAGS = ("resume", "progress")
@@ -172,6 +189,68 @@ def check_common(args: TrainArgs) -> None:
         raise ConfigError(f"--switch-threshold must be finite, got {args.switch_threshold}")
     if args.curriculum == "off" and args.reset_on_switch != "none":
         raise ConfigError("--reset-on-switch needs a curriculum that switches (auto or static)")
+    check_switch_flags(args)
+
+
+def check_switch_flags(args: TrainArgs) -> None:
+    """The flags of the switch rule and the transition: known values, and only where they act."""
+    if args.switch_rule not in (None, *RULES):
+        raise ConfigError(f"--switch-rule must be one of {list(RULES)}, got {args.switch_rule!r}")
+    if args.transition not in TRANSITIONS:
+        raise ConfigError(
+            f"--transition must be one of {list(TRANSITIONS)}, got {args.transition!r}"
+        )
+    if args.curriculum != "auto":
+        for name in ("switch_rule", "switch_fraction"):
+            if getattr(args, name) is not None:
+                raise ConfigError(f"--{flag(name)} is used only with --curriculum auto")
+    if args.switch_rule == "scale-free" and args.switch_threshold is not None:
+        raise ConfigError(
+            "--switch-threshold is the paper rule's Gamma: drop it, or use --switch-rule paper"
+        )
+    if args.switch_fraction is not None:
+        if args.switch_rule == "paper" or (
+            args.switch_rule is None and args.switch_threshold is not None
+        ):
+            raise ConfigError("--switch-fraction is used only with --switch-rule scale-free")
+        if not (math.isfinite(args.switch_fraction) and 0 < args.switch_fraction <= 1):
+            raise ConfigError(f"--switch-fraction must be in (0, 1], got {args.switch_fraction}")
+    if args.curriculum == "off" and args.transition != "hard":
+        raise ConfigError("--transition ramp needs a curriculum that switches (auto or static)")
+    if args.ramp_steps is not None:
+        if args.transition != "ramp":
+            raise ConfigError("--ramp-steps is used only with --transition ramp")
+        if isinstance(args.ramp_steps, bool) or not isinstance(args.ramp_steps, int):
+            raise ConfigError(f"--ramp-steps must be an integer, got {args.ramp_steps!r}")
+        if args.ramp_steps < 0:
+            raise ConfigError(f"--ramp-steps must be non-negative, got {args.ramp_steps}")
+
+
+def resolve_switch(args: TrainArgs, family: str | None, paper_threshold: float | None) -> TrainArgs:
+    """``args`` with the switch rule and its parameters filled in (see ``check_switch_flags``).
+
+    ``paper_threshold`` is the algorithm's Gamma for ``family`` (None where the paper gives none).
+    The auto switch without a rule takes ``paper`` when a threshold is given or known, else
+    ``scale-free``; a ramp without ``--ramp-steps`` takes ``DEFAULT_RAMP_STEPS``.
+    """
+    updates: dict[str, Any] = {}
+    if args.transition == "ramp" and args.ramp_steps is None:
+        updates["ramp_steps"] = DEFAULT_RAMP_STEPS
+    if args.curriculum == "auto":
+        threshold = paper_threshold if args.switch_threshold is None else args.switch_threshold
+        rule = args.switch_rule or ("paper" if threshold is not None else "scale-free")
+        if rule == "paper":
+            if threshold is None:
+                raise ConfigError(
+                    f"--switch-rule paper needs --switch-threshold: the paper gives no Gamma for "
+                    f"env family {family!r} (--switch-rule scale-free derives one from the "
+                    "reward's term bounds)"
+                )
+            updates.update(switch_rule="paper", switch_threshold=threshold)
+        else:
+            fraction = args.switch_fraction or DEFAULT_SWITCH_FRACTION
+            updates.update(switch_rule=rule, switch_fraction=fraction)
+    return dataclasses.replace(args, **updates)
 
 
 def flag(name: str) -> str:

@@ -51,7 +51,12 @@ def scale_free_margin(spec: RewardSpec, gamma: float, fraction: float) -> float:
     """
     if not (isinstance(fraction, int | float) and 0 < fraction <= 1):
         raise ValueError(f"the scale-free fraction must be in (0, 1], got {fraction!r}")
-    low, high = spec.value_range(spec.base_weights(), gamma)
+    try:
+        low, high = spec.value_range(spec.base_weights(), gamma)
+    except ValueError as e:
+        raise ValueError(
+            f"the scale-free switch rule derives Gamma from the term bounds: {e}"
+        ) from None
     if not high > low:
         raise ValueError(f"the base reward's value range [{low}, {high}] is empty")
     return float(fraction) * (high - low)

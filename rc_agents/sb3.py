@@ -38,7 +38,15 @@ from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
 from rc_agents import rc_sac as _rc_sac
 from rc_agents import rc_td3 as _rc_td3
-from rc_agents.curriculum import MODES, RESETS, RewardCurriculum
+from rc_agents.config import DEFAULT_RAMP_STEPS, DEFAULT_SWITCH_FRACTION
+from rc_agents.curriculum import (
+    MODES,
+    RESETS,
+    RULES,
+    TRANSITIONS,
+    RewardCurriculum,
+    scale_free_margin,
+)
 from rc_agents.envs import reward_family
 from rc_envs import RewardSpec, reward_spec_of
 
@@ -266,8 +274,14 @@ class RewardCurriculumCallback(BaseCallback):
     model's buffer gets the new weights and ``reset_on_switch`` applies the ablations:
     ``weights`` re-initialises the policy (actor, critics, targets, as SB3 builds a new one), clears
     every optimizer's state and resets SAC's learned entropy coefficient to its initial value;
-    ``buffer`` empties the replay buffer. ``threshold`` (Gamma) defaults to the paper's value for
-    the env family (``RewardSpec.family``) and algorithm, if it has one.
+    ``buffer`` empties the replay buffer. The switch rule and transition are the agents'
+    (``rc_agents.curriculum``): ``rule`` ``"paper"`` compares with ``threshold`` (Gamma; default the
+    paper's value for the env family and algorithm), ``"scale-free"`` derives the margin from the
+    spec's term bounds, the model's gamma and ``fraction`` (default 0.05); without a ``rule``,
+    ``paper`` where a threshold is given or known, else ``scale-free``. ``transition="ramp"``
+    moves the buffer's weights from ``r_b``'s to ``r``'s over ``ramp_steps`` env steps (default
+    100_000), re-applied at every check. The rule is resolved, and bad settings raise, when the
+    model is built (:func:`rc_td3` / :func:`rc_sac`) or at the latest when ``learn`` starts.
 
     Logged with SB3's logger: ``curriculum/phase``, ``curriculum/fit_loss``, ``curriculum/below``,
     ``curriculum/switch_step`` and, averaged over the episodes that ended since the last dump,
@@ -289,6 +303,11 @@ class RewardCurriculumCallback(BaseCallback):
         steps_per_iter: int = 1000,
         fit_batches: int = 8,
         verbose: int = 0,
+        *,
+        rule: str | None = None,
+        fraction: float | None = None,
+        transition: str = "hard",
+        ramp_steps: int | None = None,
     ):
         super().__init__(verbose)
         if mode not in MODES:
@@ -299,10 +318,27 @@ class RewardCurriculumCallback(BaseCallback):
             raise ValueError("reset_on_switch needs a curriculum that switches (auto or static)")
         if mode == "static" and (switch_step is None or switch_step < 0):
             raise ValueError(f"mode 'static' needs a switch_step >= 0, got {switch_step!r}")
+        if rule not in (None, *RULES):
+            raise ValueError(f"rule must be one of {RULES}, got {rule!r}")
+        if rule == "scale-free" and threshold is not None:
+            raise ValueError("threshold is the paper rule's Gamma: drop it or use rule='paper'")
+        if fraction is not None and (rule == "paper" or (rule is None and threshold is not None)):
+            raise ValueError("fraction is used only with rule='scale-free'")
+        if transition not in TRANSITIONS:
+            raise ValueError(f"transition must be one of {TRANSITIONS}, got {transition!r}")
+        if ramp_steps is not None and transition != "ramp":
+            raise ValueError("ramp_steps is used only with transition='ramp'")
+        if mode == "off" and transition != "hard":
+            raise ValueError("a ramp needs a curriculum that switches (auto or static)")
         for name, value in (("steps_per_iter", steps_per_iter), ("fit_batches", fit_batches)):
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ValueError(f"{name} must be a positive integer, got {value!r}")
         self.mode, self.threshold, self.patience = mode, threshold, patience
+        self.rule, self.fraction = rule, fraction
+        self.transition = transition
+        self.ramp_steps = (
+            DEFAULT_RAMP_STEPS if transition == "ramp" and ramp_steps is None else ramp_steps
+        )
         self.switch_step, self.reset_on_switch = switch_step, reset_on_switch
         self.steps_per_iter, self.fit_batches = steps_per_iter, fit_batches
         self.curriculum: RewardCurriculum | None = None
@@ -333,23 +369,7 @@ class RewardCurriculumCallback(BaseCallback):
             )
         spec = self._term_buffer().reward_spec
         if self.curriculum is None:
-            threshold = self.threshold
-            if self.mode == "auto" and threshold is None:
-                family = _family(spec, self.training_env)
-                threshold = _DEFAULTS[self._algo]["switch_threshold"].get(family)
-                if threshold is None:
-                    raise ValueError(
-                        f"no default switch threshold for env family {family!r} and "
-                        f"{self._algo.upper()}: pass threshold="
-                    )
-            self.curriculum = RewardCurriculum(
-                spec,
-                mode=self.mode,
-                threshold=threshold,
-                patience=self.patience,
-                switch_step=self.switch_step,
-                reset_on_switch=self.reset_on_switch,
-            )
+            self.curriculum = self._build_curriculum(spec)
             self.spec = spec
             self._w_train = spec.weights()
             self._w_report = spec.weights(spec.report_w_c)
@@ -362,6 +382,39 @@ class RewardCurriculumCallback(BaseCallback):
             raise ValueError(
                 f"the model's buffer has terms {spec.terms}, this curriculum {self.spec.terms}"
             )
+
+    def _build_curriculum(self, spec: RewardSpec) -> RewardCurriculum:
+        """The curriculum of these settings, its rule resolved for the model's env and gamma."""
+        family = _family(spec, self.training_env)
+        threshold, margin, rule = self.threshold, None, self.rule
+        if self.mode == "auto":
+            if threshold is None and rule != "scale-free":
+                threshold = _DEFAULTS[self._algo]["switch_threshold"].get(family)
+            rule = rule or ("paper" if threshold is not None else "scale-free")
+            if rule == "paper" and threshold is None:
+                raise ValueError(
+                    f"rule='paper' needs a threshold: the paper gives none for env family "
+                    f"{family!r} and {self._algo.upper()} (rule='scale-free' derives one from the "
+                    "reward's term bounds)"
+                )
+            if rule == "scale-free":
+                fraction = self.fraction or DEFAULT_SWITCH_FRACTION
+                try:
+                    margin = scale_free_margin(spec, self.model.gamma, fraction)
+                except ValueError as e:
+                    raise ValueError(f"{e}; or pass threshold= for the paper rule") from None
+        return RewardCurriculum(
+            spec,
+            mode=self.mode,
+            threshold=threshold,
+            patience=self.patience,
+            switch_step=self.switch_step,
+            reset_on_switch=self.reset_on_switch,
+            rule=rule or "paper",
+            margin=margin,
+            transition=self.transition,
+            ramp_steps=self.ramp_steps or 0,
+        )
 
     def _on_training_start(self) -> None:
         vec_normalize = self.model.get_vec_normalize_env()
@@ -451,9 +504,12 @@ class RewardCurriculumCallback(BaseCallback):
 
     def _check(self) -> None:
         curriculum = self.curriculum
-        if not curriculum.observe(self.num_timesteps, self._fit_loss()):
+        before = curriculum.progress
+        switched = curriculum.observe(self.num_timesteps, self._fit_loss())
+        if curriculum.progress != before:  # the switch, or a step of the ramp
+            self._term_buffer().set_weights(curriculum.weights())
+        if not switched:
             return
-        self._term_buffer().set_weights(curriculum.weights())
         if curriculum.reset_on_switch == "weights":
             self._reset_weights()
         elif curriculum.reset_on_switch == "buffer":
@@ -508,14 +564,10 @@ class RewardCurriculumCallback(BaseCallback):
 def _make(
     algo: str,
     env: str | gym.Env | VecEnv,
-    curriculum: str,
-    threshold: float | None,
-    patience: int,
-    switch_step: int | None,
-    reset_on_switch: str,
     steps_per_iter: int,
     policy: str | type,
     sb3_kwargs: dict[str, Any],
+    curriculum_kwargs: dict[str, Any],
 ) -> tuple[Any, RewardCurriculumCallback]:
     if isinstance(env, str):
         env = gym.make(env)
@@ -545,15 +597,9 @@ def _make(
         **(sb3_kwargs.get("replay_buffer_kwargs") or {}),
         "reward_spec": spec,
     }
+    callback = RewardCurriculumCallback(steps_per_iter=steps_per_iter, **curriculum_kwargs)
     model = (TD3 if algo == "td3" else SAC)(policy, env, **kwargs)
-    callback = RewardCurriculumCallback(
-        curriculum,
-        threshold=threshold,
-        patience=patience,
-        switch_step=switch_step,
-        reset_on_switch=reset_on_switch,
-        steps_per_iter=steps_per_iter,
-    )
+    callback.init_callback(model)  # resolves the switch rule now: bad settings fail here
     return model, callback
 
 
@@ -565,6 +611,10 @@ def rc_td3(
     patience: int = 20,
     switch_step: int | None = None,
     reset_on_switch: str = "none",
+    rule: str | None = None,
+    fraction: float | None = None,
+    transition: str = "hard",
+    ramp_steps: int | None = None,
     steps_per_iter: int = 1000,
     policy: str | type = "MlpPolicy",
     **sb3_kwargs: Any,
@@ -577,10 +627,12 @@ def rc_td3(
     gamma 0.999 on the "dmc" family (0.99), and ``steps_per_iter`` env steps then as many
     gradient steps (SB3: 1 and 1). ``sb3_kwargs`` go to ``TD3`` and win over these.
     """
-    return _make(
-        "td3", env, curriculum, threshold, patience, switch_step, reset_on_switch,
-        steps_per_iter, policy, sb3_kwargs,
+    curriculum_kwargs = dict(
+        mode=curriculum, threshold=threshold, patience=patience, switch_step=switch_step,
+        reset_on_switch=reset_on_switch, rule=rule, fraction=fraction, transition=transition,
+        ramp_steps=ramp_steps,
     )  # fmt: skip
+    return _make("td3", env, steps_per_iter, policy, sb3_kwargs, curriculum_kwargs)
 
 
 def rc_sac(
@@ -591,6 +643,10 @@ def rc_sac(
     patience: int = 20,
     switch_step: int | None = None,
     reset_on_switch: str = "none",
+    rule: str | None = None,
+    fraction: float | None = None,
+    transition: str = "hard",
+    ramp_steps: int | None = None,
     steps_per_iter: int = 1000,
     policy: str | type = "MlpPolicy",
     **sb3_kwargs: Any,
@@ -602,7 +658,9 @@ def rc_sac(
     1). SB3's learning rate, 2x256 networks, gamma 0.99 and entropy tuning from alpha 1.0 are the
     paper's; its alpha floor (1e-4) has no SB3 counterpart.
     """
-    return _make(
-        "sac", env, curriculum, threshold, patience, switch_step, reset_on_switch,
-        steps_per_iter, policy, sb3_kwargs,
+    curriculum_kwargs = dict(
+        mode=curriculum, threshold=threshold, patience=patience, switch_step=switch_step,
+        reset_on_switch=reset_on_switch, rule=rule, fraction=fraction, transition=transition,
+        ramp_steps=ramp_steps,
     )  # fmt: skip
+    return _make("sac", env, steps_per_iter, policy, sb3_kwargs, curriculum_kwargs)

@@ -45,8 +45,9 @@ from rc_agents.config import (
     parse_env_kwargs,
     resolve,
     resolve_device,
+    resolve_switch,
 )
-from rc_agents.curriculum import RewardCurriculum
+from rc_agents.curriculum import RewardCurriculum, scale_free_margin
 from rc_agents.envs import EpisodeTracker, make_env, reward_family
 from rc_agents.evaluation import evaluate
 from rc_agents.runlog import RunLogger, summarize
@@ -96,7 +97,15 @@ class Session:
     Build one with ``Session.start``; ``args`` then holds the resolved flags written to config.json.
     """
 
-    def __init__(self, args: TrainArgs, algo: str, run_dir: Path, env, family: str | None):
+    def __init__(
+        self,
+        args: TrainArgs,
+        algo: str,
+        run_dir: Path,
+        env,
+        family: str | None,
+        margin: float | None = None,
+    ):
         self.args, self.algo, self.run_dir = args, algo, run_dir
         self.device = torch.device(args.device)
         self.env_kwargs = parse_env_kwargs(args.env_kwargs)
@@ -126,6 +135,10 @@ class Session:
             patience=args.switch_patience,
             switch_step=args.switch_step,
             reset_on_switch=args.reset_on_switch,
+            rule=args.switch_rule or "paper",
+            margin=margin,
+            transition=args.transition,
+            ramp_steps=args.ramp_steps or 0,
             device=self.device,
         )
         self.tracker = EpisodeTracker(self.spec)
@@ -186,13 +199,22 @@ class Session:
         device = resolve_device(args.device)
         env = make_env(args.env_id, args.w_c, parse_env_kwargs(args.env_kwargs))
         family = reward_family(env)
-        args = dataclasses.replace(resolve(args, family, defaults), device=device.type)
-        if args.curriculum == "auto" and args.switch_threshold is None:
+        others = {k: v for k, v in defaults.items() if k != "switch_threshold"}
+        paper_threshold = defaults.get("switch_threshold", {}).get(family)
+        try:
+            args = resolve_switch(resolve(args, family, others), family, paper_threshold)
+            margin = None
+            if args.switch_rule == "scale-free":
+                margin = scale_free_margin(reward_spec_of(env), args.gamma, args.switch_fraction)
+        except ConfigError:
+            env.close()
+            raise
+        except ValueError as e:  # the reward's bounds cannot give the scale-free margin
             env.close()
             raise ConfigError(
-                f"env {args.env_id!r} (family {family}) has no default switch threshold: "
-                "pass --switch-threshold"
-            )
+                f"{e} (env family {family!r}); or pass --switch-threshold for the paper rule"
+            ) from None
+        args = dataclasses.replace(args, device=device.type)
         if check is not None:
             try:
                 check(args, env)
@@ -208,7 +230,7 @@ class Session:
                 env.close()
                 raise ConfigError(f"{run_dir} already holds a run; use --resume {run_dir}")
             args = dataclasses.replace(args, run_name=name)
-        session = cls(args, algo, run_dir, env, family)
+        session = cls(args, algo, run_dir, env, family, margin)
         session._resume_state = state
         return session
 
@@ -223,6 +245,7 @@ class Session:
                 "env_kwargs": self.env_kwargs,
                 "reward_family": self.family,
                 "reward_spec": self.spec.to_json(),
+                **self._switch_record(),
                 "obs_dim": self.obs_dim,
                 "action_dim": self.action_dim,
                 "code_version": code_version(),
@@ -243,6 +266,14 @@ class Session:
             disable=not self.args.progress,
             desc=f"{self.algo} {self.args.env_id}",
         )
+
+    def _switch_record(self) -> dict[str, Any]:
+        """What the scale-free rule derived from the bounds, for config.json (empty otherwise)."""
+        c = self.curriculum
+        if c.mode != "auto" or c.rule != "scale-free":
+            return {}
+        low, high = self.spec.value_range(self.spec.base_weights(), self.args.gamma)
+        return {"switch_margin": c.margin, "base_value_range": [low, high]}
 
     def restore(self, agent: Agent) -> None:
         """Open the run; when resuming, restore agent and session from the checkpoint exactly."""
@@ -363,6 +394,8 @@ class Session:
             "fit_loss": c.last_fit_loss,
             "below": c.below,
             "switch_step": c.switch_step,
+            "threshold": c.current_threshold,
+            "transition": c.progress,
             "buffer": len(self.buffer),
             **metrics,
             "sps": self._collected / max(now - self._t_iter, 1e-9),

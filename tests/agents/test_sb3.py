@@ -274,9 +274,11 @@ def test_auto_switch_defaults_to_the_papers_threshold_per_family_and_algorithm()
         model.learn(1, callback=callback)
         assert callback.curriculum.threshold == threshold
         assert callback.curriculum.phase == 0
-    model, callback = rc_td3(gym.make(PENDULUM), steps_per_iter=10, **SMALL)
-    with pytest.raises(ValueError, match="no default switch threshold"):
-        model.learn(1, callback=callback)
+    # No family threshold and no bounds: refused when the model is built, not inside learn.
+    with pytest.raises(ValueError, match="declare no bounds.*threshold= for the paper rule"):
+        rc_td3(gym.make(PENDULUM), steps_per_iter=10, **SMALL)
+    with pytest.raises(ValueError, match="the paper gives none"):
+        rc_td3(gym.make(PENDULUM), rule="paper", steps_per_iter=10, **SMALL)
 
 
 class Counter(gym.Env):
@@ -435,6 +437,17 @@ def test_callback_refusals():
         RewardCurriculumCallback("off", reset_on_switch="buffer")
     with pytest.raises(ValueError, match="steps_per_iter"):
         RewardCurriculumCallback("off", steps_per_iter=0)
+    for kwargs, match in (
+        ({"rule": "sometimes"}, "rule must be"),
+        ({"rule": "scale-free", "threshold": -5.0}, "paper rule's Gamma"),
+        ({"fraction": 0.1, "threshold": -5.0}, "fraction is used only"),
+        ({"transition": "soft"}, "transition must be"),
+        ({"ramp_steps": 10}, "ramp_steps is used only"),
+    ):
+        with pytest.raises(ValueError, match=match):
+            RewardCurriculumCallback("auto", **kwargs)
+    with pytest.raises(ValueError, match="a ramp needs"):
+        RewardCurriculumCallback("off", transition="ramp")
     env = gym.make(REACH)
     with pytest.raises(TypeError, match="replay_buffer_class=SB3TermReplayBuffer"):
         TD3("MlpPolicy", env, **copy.deepcopy(SMALL)).learn(
@@ -506,3 +519,21 @@ def test_sampled_rewards_after_a_switch_are_the_terms_at_the_new_weights():
         np.testing.assert_allclose(rewards, terms @ weights[phase], rtol=1e-6, atol=1e-6)
     _, terms, rewards = batches[-1]
     assert np.abs(terms @ weights[0] - rewards).max() > 1e-2  # not the base reward any more
+
+
+def test_ramp_moves_the_buffers_weights_at_every_check_after_the_switch():
+    env = gym.make(REACH, w_c=0.5)
+    spec = rc_envs.reward_spec_of(env)
+    base, full = spec.base_weights(), spec.weights()
+    model, callback = rc_td3(
+        env, "static", switch_step=200, transition="ramp", ramp_steps=200, steps_per_iter=100,
+        seed=0, **SMALL,
+    )  # fmt: skip
+    seen = []
+    for _ in range(5):  # checks at 100 ... 500: the switch at 200, the ramp until 400
+        model.learn(100, callback=callback, reset_num_timesteps=False)
+        seen.append(model.replay_buffer.weights.copy())
+    expected = [base, base, base + 0.5 * (full - base), full, full]
+    for got, want in zip(seen, expected, strict=True):
+        np.testing.assert_allclose(got, want.astype(np.float32), rtol=0, atol=1e-7)
+    assert callback.curriculum.switch_step == 200

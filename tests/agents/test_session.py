@@ -97,6 +97,32 @@ def test_checkpoint_then_resume_equals_an_uninterrupted_run(algo, env_id, tmp_pa
     assert summary_a["switch_step"] == summary_b["switch_step"] == 600
 
 
+def test_resume_mid_ramp_equals_an_uninterrupted_run(tmp_path, monkeypatch):
+    """The ramp's weights depend on the switch step and the step: a checkpoint mid-ramp resumes
+    onto the same blend (switch at 600, ramp over 450 steps, checkpoint at 750, crash at 1050)."""
+    kw = {"total_timesteps": 1200, "checkpoint_every": 5, "transition": "ramp", "ramp_steps": 450}
+    rc_td3.main(tiny(rc_td3, tmp_path, run_name="full", **kw))
+    full = read_metrics(tmp_path / "full")
+    ramp = [(r["step"], r["transition"]) for r in full if r["kind"] == "iteration"]
+    assert ramp[3:] == [(600, 0.0), (750, pytest.approx(1 / 3)), (900, pytest.approx(2 / 3)),
+                        (1050, 1.0), (1200, 1.0)]  # fmt: skip
+    original = Session.end_iteration
+
+    def crashing(self, agent, metrics):
+        original(self, agent, metrics)
+        if self.iteration == 7:
+            raise Crash
+
+    monkeypatch.setattr(Session, "end_iteration", crashing)
+    with pytest.raises(Crash):
+        rc_td3.main(tiny(rc_td3, tmp_path, run_name="part", **kw))
+    monkeypatch.setattr(Session, "end_iteration", original)
+    rc_td3.main(rc_td3.Args(resume=str(tmp_path / "part")))
+    assert deterministic(read_metrics(tmp_path / "part")) == deterministic(full)
+    config = json.loads((tmp_path / "part" / "config.json").read_text())
+    assert (config["transition"], config["ramp_steps"]) == ("ramp", 450)
+
+
 def run_to_switch(module, tmp_path, reset: str):
     """A session stepped to just before a static switch at step 450, and its agent."""
     args = tiny(
@@ -228,7 +254,23 @@ def test_robot_family_anneals_td3_exploration_noise(tmp_path):
         ({"steps_per_iter": 0}, ConfigError, "--steps-per-iter"),
         ({"gamma": 1.5}, ConfigError, "--gamma"),
         ({"curriculum": "static", "switch_threshold": None}, ConfigError, "--switch-step"),
-        ({"switch_threshold": None}, ConfigError, "--switch-threshold"),  # no family default
+        ({"switch_threshold": None}, ConfigError, "declare no bounds.*--switch-threshold"),
+        ({"switch_rule": "paper", "switch_threshold": None}, ConfigError, "paper gives no Gamma"),
+        ({"switch_rule": "scale-free"}, ConfigError, "--switch-threshold is the paper rule"),
+        ({"switch_fraction": 0.1}, ConfigError, "--switch-fraction is used only"),
+        (
+            {"switch_rule": "scale-free", "switch_threshold": None, "switch_fraction": 0.0},
+            ConfigError,
+            "--switch-fraction must be in",
+        ),  # fmt: skip
+        (
+            {"curriculum": "static", "switch_step": 5, "switch_rule": "paper"},
+            ConfigError,
+            "--switch-rule is used only with --curriculum auto",
+        ),  # fmt: skip
+        ({"curriculum": "off", "transition": "ramp"}, ConfigError, "--transition ramp needs"),
+        ({"transition": "ramp", "ramp_steps": -1}, ConfigError, "--ramp-steps must be non-neg"),
+        ({"ramp_steps": 1000}, ConfigError, "--ramp-steps is used only"),
         ({"curriculum": "off", "reset_on_switch": "weights"}, ConfigError, "--reset-on-switch"),
         ({"w_c": -1.0}, ConfigError, "--w-c"),
         ({"policy_delay": 0}, ConfigError, "--policy-delay"),
