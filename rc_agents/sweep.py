@@ -10,7 +10,7 @@
     python -m rc_agents.sweep ... --backend ray --address auto               # Ray tasks
 
 Each point gets the deterministic name
-``<algo>__<env>__<curriculum>__<reset>__wc<w_c>[__<key>-<value>...]__s<seed>``; a point whose run
+``<algo>__<env>__<curriculum>[-ramp<K>]__<reset>__wc<w_c>[__<key>-<value>...]__s<seed>``; a point whose run
 directory has a ``summary.json`` is skipped, one with only a ``checkpoint.pt`` is resumed, so
 re-running an interrupted sweep continues it. Every backend runs ``command()``'s command line,
 derived when the point starts, so a retried or requeued point resumes too. ``--jobs N`` runs N
@@ -43,6 +43,7 @@ from tqdm import tqdm
 ALGOS = ("rc_td3", "rc_sac")
 CURRICULA = ("auto", "static", "off")
 RESETS = ("none", "weights", "buffer")
+TRANSITIONS = ("hard", "ramp")
 # The package each non-local backend imports, and the extra that installs it.
 ENGINES = {"submitit": ("submitit", "slurm"), "ray": ("ray", "ray")}
 # Flags that only a backend reads: set for another backend they are an error.
@@ -74,6 +75,10 @@ class SweepArgs:
     """static switch steps as fractions of --total-timesteps (the paper: T/8, T/3, T/2)."""
     resets: list[str] = field(default_factory=lambda: ["none"])
     """reset ablations (ignored for --curricula off)."""
+    transitions: list[str] = field(default_factory=lambda: ["hard"])
+    """how phase 1 begins: hard and/or ramp (ignored for --curricula off)."""
+    ramp_steps: int = 100_000
+    """K of every ramp point: env steps over which w_c rises after the switch."""
     env_kwargs: list[str] = field(default_factory=list)
     """env keyword arguments to grid over, KEY=V1,V2,... (e.g. base_terms=gp,gpv,gpa)."""
     total_timesteps: int = 1_000_000
@@ -116,6 +121,7 @@ class Point(NamedTuple):
     curriculum: str
     reset: str
     switch_step: int | None
+    transition: str
     env_kwargs: tuple[tuple[str, str], ...]
     seed: int
 
@@ -148,10 +154,13 @@ def check(args: SweepArgs) -> None:
         ("algos", args.algos, ALGOS),
         ("curricula", args.curricula, CURRICULA),
         ("resets", args.resets, RESETS),
+        ("transitions", args.transitions, TRANSITIONS),
     ):
         unknown = set(values) - set(allowed)
         if unknown:
             raise SystemExit(f"error: --{name} {sorted(unknown)} not in {list(allowed)}")
+    if args.ramp_steps < 0:
+        raise SystemExit(f"error: --ramp-steps must be non-negative, got {args.ramp_steps}")
     if args.total_timesteps <= 0:
         raise SystemExit(f"error: --total-timesteps must be positive, got {args.total_timesteps}")
     if any(not 0 <= f <= 1 for f in args.switch_fractions):
@@ -226,19 +235,22 @@ def check_backend(args: SweepArgs, threads: int) -> None:
 
 
 def points(args: SweepArgs) -> list[Point]:
-    """The grid, seed by seed; ``curriculum off`` has no reset ablation and one point per seed."""
+    """The grid, seed by seed; ``curriculum off`` has no reset ablation or transition and one
+    point per seed."""
     out, seen = [], set()
     kwarg_grid = parse_grid_kwargs(args.env_kwargs)
     grid = itertools.product(
-        args.seeds, args.algos, args.envs, args.w_c, kwarg_grid, args.curricula, args.resets
-    )
-    for seed, algo, env, w_c, kwargs, curriculum, reset in grid:
-        reset = "none" if curriculum == "off" else reset
+        args.seeds, args.algos, args.envs, args.w_c, kwarg_grid, args.curricula, args.resets,
+        args.transitions,
+    )  # fmt: skip
+    for seed, algo, env, w_c, kwargs, curriculum, reset, transition in grid:
+        if curriculum == "off":
+            reset, transition = "none", "hard"
         steps = [None]
         if curriculum == "static":
             steps = [int(f * args.total_timesteps) for f in args.switch_fractions]
         for step in steps:
-            point = Point(algo, env, w_c, curriculum, reset, step, kwargs, seed)
+            point = Point(algo, env, w_c, curriculum, reset, step, transition, kwargs, seed)
             if point not in seen:
                 seen.add(point)
                 out.append(point)
@@ -248,6 +260,8 @@ def points(args: SweepArgs) -> list[Point]:
 def command(point: Point, args: SweepArgs) -> tuple[str, list[str]]:
     """``(run_name, argv)`` of one grid point: the one place a point becomes a command line."""
     label = point.curriculum if point.switch_step is None else f"static{point.switch_step}"
+    if point.transition == "ramp":
+        label += f"-ramp{args.ramp_steps}"
     kwargs = "".join(f"__{k}-{v}" for k, v in point.env_kwargs)
     name = (
         f"{point.algo}__{point.env.replace('/', '_')}__{label}__{point.reset}"
@@ -262,6 +276,8 @@ def command(point: Point, args: SweepArgs) -> tuple[str, list[str]]:
     ]  # fmt: skip
     if point.switch_step is not None:
         argv += ["--switch-step", str(point.switch_step)]
+    if point.transition == "ramp":
+        argv += ["--transition", "ramp", "--ramp-steps", str(args.ramp_steps)]
     if point.env_kwargs:
         argv += ["--env-kwargs", *(f"{k}={v}" for k, v in point.env_kwargs)]
     return name, argv + shlex.split(args.extra)

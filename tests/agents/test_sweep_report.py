@@ -40,6 +40,26 @@ def test_sweep_grid_names_and_flags(capsys, tmp_path):
     assert not any(tmp_path.iterdir())  # a dry run writes nothing
 
 
+def test_sweep_grids_transitions_and_names_the_ramp():
+    args = sweep.SweepArgs(
+        envs=["rc_envs/MobileRobot-v0"], seeds=[1], curricula=["auto", "off"],
+        transitions=["hard", "ramp"], ramp_steps=50_000, total_timesteps=300_000,
+    )  # fmt: skip
+    cmds = dict(sweep.commands(args))
+    assert sorted(cmds) == [
+        "rc_td3__rc_envs_MobileRobot-v0__auto-ramp50000__none__wc1__s1",
+        "rc_td3__rc_envs_MobileRobot-v0__auto__none__wc1__s1",  # hard: the names of before
+        "rc_td3__rc_envs_MobileRobot-v0__off__none__wc1__s1",  # off has no transition
+    ]
+    ramp = cmds["rc_td3__rc_envs_MobileRobot-v0__auto-ramp50000__none__wc1__s1"]
+    assert ramp[ramp.index("--transition") + 1 :][:3] == ["ramp", "--ramp-steps", "50000"]
+    assert "--transition" not in cmds["rc_td3__rc_envs_MobileRobot-v0__auto__none__wc1__s1"]
+    with pytest.raises(SystemExit, match="transitions"):
+        sweep.check(sweep.SweepArgs(transitions=["soft"]))
+    with pytest.raises(SystemExit, match="--ramp-steps"):
+        sweep.check(sweep.SweepArgs(ramp_steps=-1))
+
+
 def test_sweep_skips_finished_runs_and_resumes_interrupted_ones(capsys, tmp_path):
     args = sweep.SweepArgs(seeds=[1, 2, 3], curricula=["off"], runs_dir=str(tmp_path), dry_run=True)
     names = [n for n, _ in sweep.commands(args)]
