@@ -36,7 +36,7 @@ from typing import Annotated, Any
 import numpy as np
 import tyro
 
-from rc_agents import paper_results, scores
+from rc_agents import paper_results, scores, switch_replay
 from rc_agents.runlog import read_metrics, window_summary
 
 IGNORED_KEYS = frozenset(
@@ -839,16 +839,41 @@ class ReportArgs:
     (default: its summary.json, the last 50k steps unless the run set --summary-window)."""
 
 
-TABLES = ("td3_dm", "sac_dm", "switch_steps", *FAMILY_TITLES, "aggregate", "all_configs", "runs")
+TABLES = (
+    "td3_dm", "sac_dm", "switch_steps", "switch_rules", *FAMILY_TITLES, "aggregate", "all_configs",
+    "runs",
+)  # fmt: skip
 TITLES = {
     "td3_dm": "RC-TD3 vs TD3 on DM Control",
     "sac_dm": "RC-SAC vs SAC on DM Control",
     "switch_steps": "Switch steps",
+    "switch_rules": "Switch rules replayed on the logged fit losses",
     **FAMILY_TITLES,
     "aggregate": "Aggregate over tasks",
     "all_configs": "All configurations",
     "runs": "Every run",
 }
+
+
+def switch_rules_table(groups: list[Group]) -> str | None:
+    """When each auto rule would have fired on every run that trained on r_b first
+    (``rc_agents.switch_replay``)."""
+    logged = [
+        switch_replay.LoggedRun(
+            name=run.path.name,
+            algo=run.algo,
+            family=run.family,
+            task=task_name(str(run.settings["env_id"])),
+            seed=run.seed,
+            settings=run.settings,
+            spec=run.spec,
+            iterations=run.metrics("iteration"),
+        )  # fmt: skip
+        for g in groups
+        if not g.is_baseline
+        for run in g.runs
+    ]
+    return switch_replay.replay_table(logged)
 
 
 def tables(groups: list[Group], args: ReportArgs) -> dict[str, str]:
@@ -857,6 +882,7 @@ def tables(groups: list[Group], args: ReportArgs) -> dict[str, str]:
         "td3_dm": dm_table(groups, "rc_td3"),
         "sac_dm": dm_table(groups, "rc_sac"),
         "switch_steps": switch_table(groups),
+        "switch_rules": switch_rules_table(groups),
         **{family: family_table(groups, family) for family in FAMILY_TITLES},
     }
     try:
