@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import shutil
 
+import numpy as np
 import pytest
 import torch
 
@@ -13,7 +14,7 @@ from rc_agents.config import ConfigError
 from rc_agents.envs import EnvError
 from rc_agents.runlog import WALL_CLOCK_KEYS, read_metrics
 from rc_agents.session import Session
-from tests.agents.toy_envs import PENDULUM, REACH, REACH_ROBOT
+from tests.agents.toy_envs import PENDULUM, PENDULUM_COSTS, REACH, REACH_ROBOT
 
 ALGOS = {"td3": rc_td3, "sac": rc_sac}
 
@@ -121,6 +122,24 @@ def test_resume_mid_ramp_equals_an_uninterrupted_run(tmp_path, monkeypatch):
     assert deterministic(read_metrics(tmp_path / "part")) == deterministic(full)
     config = json.loads((tmp_path / "part" / "config.json").read_text())
     assert (config["transition"], config["ramp_steps"]) == ("ramp", 450)
+
+
+@pytest.mark.parametrize("module", [rc_td3, rc_sac], ids=["td3", "sac"])
+def test_auto_without_a_paper_threshold_takes_the_scale_free_rule_from_the_bounds(module, tmp_path):
+    """A user's own DecomposedReward with bounds and no family: `auto` needs no Gamma; the rule,
+    fraction, margin and value range reach config.json, the per-check Gamma the metrics."""
+    module.main(tiny(module, tmp_path, env_id=PENDULUM_COSTS, switch_threshold=None, run_name="s"))
+    config = json.loads((tmp_path / "s" / "config.json").read_text())
+    v_min = -(np.pi**2 + 0.1 * 64.0) / (1 - 0.99)  # angle and velocity at their worst, forever
+    assert config["switch_rule"] == "scale-free" and config["switch_threshold"] is None
+    assert config["switch_fraction"] == 0.05
+    assert config["base_value_range"] == pytest.approx([v_min, 0.0])
+    assert config["switch_margin"] == pytest.approx(0.05 * -v_min)
+    checks = [r for r in read_metrics(tmp_path / "s", "iteration") if r["fit_loss"] is not None]
+    highest = [max(r["fit_loss"] for r in checks[: i + 1]) for i in range(len(checks))]
+    assert [r["threshold"] for r in checks] == pytest.approx(
+        [h - config["switch_margin"] for h in highest]
+    )
 
 
 def run_to_switch(module, tmp_path, reset: str):

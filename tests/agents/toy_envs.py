@@ -2,6 +2,9 @@
 
 - ``PendulumTerms-v0``: Pendulum-v1 with terms task/action, no ``reward_family`` (so no per-family
   defaults), truncation only.
+- ``PendulumCosts-v0``: Pendulum-v1's own cost split into named terms with declared bounds, as a
+  new user would write it with ``DecomposedReward``: base ``angle`` (-theta^2) and ``velocity``
+  (-0.1 theta_dot^2), constraint ``effort`` (-0.001 u^2); every term <= 0, no family.
 - ``ReachGoal-v0``: a 1-D point driven to a random goal with robot-like terms (goal, progress,
   action), true termination at the goal, ``info["outcome"]`` / ``info["is_success"]``; the kwarg
   ``family`` sets ``metadata["reward_family"]`` (e.g. "robot" to exercise the robot defaults).
@@ -12,12 +15,36 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 
-from rc_envs import ActionPenalty, RewardSpec
+from rc_envs import ActionPenalty, DecomposedReward, RewardSpec
 
 
 def pendulum_terms(w_c: float = 1.0, max_episode_steps: int = 200) -> gym.Env:
     """Pendulum-v1 with terms task/action (Pendulum truncates after 200 steps, never terminates)."""
     return ActionPenalty(gym.make("Pendulum-v1", max_episode_steps=max_episode_steps), w_c=w_c)
+
+
+PENDULUM_COSTS_SPEC = RewardSpec(
+    terms=("angle", "velocity", "effort"),
+    base={"angle": 1.0, "velocity": 0.1},
+    constraint={"effort": 0.001},
+    bounds={"angle": (-(np.pi**2), 0.0), "velocity": (-64.0, 0.0), "effort": (-4.0, 0.0)},
+)
+
+
+def pendulum_cost_terms(obs, action, reward, next_obs, info) -> dict[str, float]:
+    """Pendulum's cost -(theta^2 + 0.1 theta_dot^2 + 0.001 u^2) as three unweighted terms."""
+    cos, sin, theta_dot = obs
+    theta = float(np.arctan2(sin, cos))
+    return {
+        "angle": -(theta**2),
+        "velocity": -(float(theta_dot) ** 2),
+        "effort": -(float(action[0]) ** 2),
+    }
+
+
+def pendulum_costs() -> gym.Env:
+    """Pendulum-v1 whose own cost is split into bounded terms (``PENDULUM_COSTS_SPEC``)."""
+    return DecomposedReward(gym.make("Pendulum-v1"), pendulum_cost_terms, PENDULUM_COSTS_SPEC)
 
 
 class ReachGoal(gym.Env):
@@ -69,6 +96,7 @@ class ReachGoal(gym.Env):
 
 for _id, _entry, _kwargs in (
     ("PendulumTerms-v0", pendulum_terms, {}),
+    ("PendulumCosts-v0", pendulum_costs, {}),
     ("ReachGoal-v0", ReachGoal, {}),
     ("ReachGoalRobot-v0", ReachGoal, {"family": "robot"}),
 ):
@@ -76,5 +104,6 @@ for _id, _entry, _kwargs in (
         gym.register(id=_id, entry_point=_entry, kwargs=_kwargs)
 
 PENDULUM = "tests.agents.toy_envs:PendulumTerms-v0"
+PENDULUM_COSTS = "tests.agents.toy_envs:PendulumCosts-v0"
 REACH = "tests.agents.toy_envs:ReachGoal-v0"
 REACH_ROBOT = "tests.agents.toy_envs:ReachGoalRobot-v0"
