@@ -40,7 +40,7 @@ class Mutant:
 # fmt: off
 MUTANTS = [
     Mutant("auto switch rule < becomes <=", "rc_agents/curriculum.py",
-           "fit_loss < self.threshold", "fit_loss <= self.threshold",
+           "fit_loss is not None and fit_loss < threshold", "fit_loss is not None and fit_loss <= threshold",
            "tests/agents/test_curriculum.py"),
     Mutant("static switch rule >= becomes >", "rc_agents/curriculum.py",
            "step >= self.static_step", "step > self.static_step",
@@ -66,6 +66,9 @@ MUTANTS = [
     Mutant("buffer state_dict round trip loses terminated", "rc_agents/buffer.py",
            'for name in ("obs", "actions", "terms", "terminated", "valid"):', 'for name in ("obs", "actions", "terms", "valid"):',
            "tests/agents/test_buffer.py"),
+    Mutant("resume accepts an env that replays differently", "rc_agents/session.py",
+           "if not np.array_equal(np.asarray(self._obs), obs.numpy()):", "if False:",
+           "tests/agents/test_resume_guard.py"),
     Mutant("torch RNG not restored on resume", "rc_agents/checkpoint.py",
            '    torch.set_rng_state(state["torch"])\n', "",
            "tests/agents/test_session.py::test_checkpoint_then_resume_equals_an_uninterrupted_run"),

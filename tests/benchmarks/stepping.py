@@ -7,6 +7,8 @@ from collections.abc import Iterator, Sequence
 import gymnasium as gym
 import numpy as np
 
+from tests.benchmarks.targets import timed
+
 
 def step_rate(
     benchmark,
@@ -15,8 +17,9 @@ def step_rate(
     rounds: int,
     warmup_rounds: int = 2,
     reset_on_end: bool = False,
-) -> float:
-    """Time ``rounds`` rounds of stepping ``env``; returns the best round's env steps/s.
+) -> float | None:
+    """Time ``rounds`` rounds of stepping ``env``; returns the best round's env steps/s (None when
+    ``--benchmark-disable`` ran one untimed round).
 
     Each round takes the next ``(seed, actions)`` of ``episodes``, resets with that seed in the
     untimed setup and steps through the actions. With ``reset_on_end`` an episode end resets
@@ -37,6 +40,8 @@ def step_rate(
                 env.reset()
 
     benchmark.pedantic(run, setup=setup, rounds=rounds, iterations=1, warmup_rounds=warmup_rounds)
+    if not timed(benchmark):
+        return None
     steps = len(state["actions"])
     benchmark.extra_info["steps_per_s_best"] = steps / benchmark.stats.stats.min
     benchmark.extra_info["steps_per_s_mean"] = steps / benchmark.stats.stats.mean

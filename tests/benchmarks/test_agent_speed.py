@@ -7,15 +7,18 @@ with policy delay 2, SAC with the actor and alpha every step. All three use auto
 One round = ``STEPS`` (100) gradient steps; the best of ``ROUNDS`` (15) counts: many short rounds
 make the minimum robust to other jobs on a shared machine.
 
-``test_speed_ratios`` (last in the file) turns the best rounds into ratios, prints them and writes
-them to ``.benchmarks/agent_speed_ratios.json``; it asserts only that the curriculum's term
-re-weighting costs <= 2 % of an update. The speed target of the agents is end to end (env steps and
-updates together): ``test_end_to_end_speed.py``. Threads: ``RC_BENCH_THREADS`` (default 1).
+``test_reweight_cost`` checks the curriculum's target: an RC update (sample the term vectors, ``r =
+terms @ curriculum.weights()``, TD target, losses, steps) costs <= 2 % more than the same update on
+a buffer that stores the scalar reward. ``test_speed_ratios`` (last in the file) turns the best
+rounds into ratios, prints them and writes them to ``.benchmarks/agent_speed_ratios.json``; it fails
+when a measurement is missing. The speed target of the agents is end to end (env steps and updates
+together): ``test_end_to_end_speed.py``. Threads: ``RC_BENCH_THREADS`` (default 1).
 """
 
 from __future__ import annotations
 
 import json
+import time
 from pathlib import Path
 
 import gymnasium as gym
@@ -29,6 +32,7 @@ from rc_agents import rc_sac, rc_td3
 from rc_agents.buffer import TermReplayBuffer
 from rc_agents.curriculum import RewardCurriculum
 from rc_envs import RewardSpec
+from tests.benchmarks.targets import require, timed
 from tests.benchmarks.threads import THREADS, bench_threads  # noqa: F401  (autouse)
 
 pytestmark = pytest.mark.benchmark
@@ -67,7 +71,8 @@ def random_data(obs_dim: int, act_dim: int, n: int = FILL, seed: int = 0):
 def measure(benchmark, key: tuple[str, str, int], fn) -> None:
     fn()  # warm-up (allocator, lazy optimizer state)
     benchmark.pedantic(fn, rounds=ROUNDS, iterations=1)
-    best_seconds[key] = benchmark.stats.stats.min / STEPS
+    if timed(benchmark):
+        best_seconds[key] = benchmark.stats.stats.min / STEPS
 
 
 # ----------------------------------------------------------------- ours
@@ -294,44 +299,107 @@ def test_update_speed(benchmark, algo, impl, obs_dim, act_dim):
     measure(benchmark, (algo, impl, obs_dim), fn)
 
 
-def test_reweight_cost(benchmark):
-    """The curriculum's share of an update in isolation: ``terms @ curriculum.weights()`` per
-    gradient step plus one ``observe`` per iteration of 1000 steps."""
-    curriculum = RewardCurriculum(SPEC, mode="auto", threshold=-50.0)
-    terms = torch.randn(BATCH, SPEC.n_terms)
+class StoredReward:
+    """Stands in for a batch's ``terms`` in the stored-reward update: ``@ weights`` returns the
+    sampled scalar reward as it is, so that update does no re-weighting at all."""
 
-    def run():
-        for i in range(STEPS):
-            terms @ curriculum.weights()
-            if i % 1000 == 0:
-                curriculum.observe(i, 1.0)
+    def __init__(self, reward: torch.Tensor):
+        self.reward = reward
 
-    benchmark.pedantic(run, rounds=ROUNDS, iterations=1)
-    best_seconds[("any", "reweight", 0)] = benchmark.stats.stats.min / STEPS
+    def __matmul__(self, weights: torch.Tensor) -> torch.Tensor:
+        return self.reward
+
+
+def reweight_pair(algo: str, obs_dim: int, act_dim: int):
+    """Two ``STEPS``-update rounds of the same agent code on the same data: ``term`` samples term
+    vectors and computes ``r = terms @ curriculum.weights()`` (the real loop), ``stored`` samples a
+    buffer whose one column is that ``r``, precomputed."""
+    obs, act, terms, done = random_data(obs_dim, act_dim)
+    curriculum = RewardCurriculum(SPEC, mode="off")
+    reward = terms @ SPEC.weights().astype(np.float32)
+    rounds = {}
+    for name in ("term", "stored"):
+        torch.manual_seed(0)
+        low, high = -np.ones(act_dim, np.float32), np.ones(act_dim, np.float32)
+        if algo == "td3":
+            agent = rc_td3.RCTD3(obs_dim, act_dim, low, high, rc_td3.Args(gamma=0.99))
+        else:
+            agent = rc_sac.RCSAC(obs_dim, act_dim, low, high, rc_sac.Args(gamma=0.99))
+        buffer = TermReplayBuffer(FILL + 100, (obs_dim,), act_dim, SPEC.n_terms)
+        if name == "stored":
+            buffer.terms = np.zeros(buffer.capacity, np.float32)  # one scalar per row
+        values = terms if name == "term" else reward
+        for i in range(FILL):
+            buffer.add(obs[i], act[i], values[i], False, obs[i + 1], done[i])
+        rng = np.random.default_rng(0)
+
+        def run(agent=agent, buffer=buffer, rng=rng, stored=name == "stored"):
+            weights = curriculum.weights()  # once per iteration, as in the agents' loop
+            for _ in range(STEPS):
+                batch = buffer.sample(BATCH, rng)
+                if stored:
+                    batch["terms"] = StoredReward(batch["terms"])
+                agent.update(batch, weights)
+            agent.end_iteration()
+
+        rounds[name] = run
+    return rounds["term"], rounds["stored"]
+
+
+@pytest.mark.parametrize("algo", ["td3", "sac"])
+def test_reweight_cost(benchmark, algo):
+    """Re-weighting stored terms costs <= 2 % of an update: the best ``term`` round against the
+    best ``stored`` round, the two alternating (each ``stored`` round is the untimed setup of a
+    ``term`` round) so both see the same state of the machine."""
+    term, stored = reweight_pair(algo, 17, 6)
+    stored_s = []
+
+    def timed_stored_round():
+        start = time.perf_counter()
+        stored()
+        stored_s.append(time.perf_counter() - start)
+
+    term()  # warm-up
+    stored()
+    benchmark.group = f"re-weighting {algo} obs 17 act 6"
+    benchmark.pedantic(term, setup=timed_stored_round, rounds=ROUNDS, iterations=1)
+    require(
+        {"term": benchmark.stats, "stored": stored_s or None},
+        ["term", "stored"],
+        "run without --benchmark-disable",
+    )
+    term_s, stored_best = benchmark.stats.stats.min, min(stored_s)
+    overhead = 100 * (term_s / stored_best - 1)
+    best_seconds[(algo, "reweight", 17)] = term_s / STEPS
+    best_seconds[(algo, "stored", 17)] = stored_best / STEPS
+    benchmark.extra_info.update(
+        {"stored_s_best": stored_best, "term_s_best": term_s, "overhead_pct": overhead}
+    )
+    print(f"{algo}: re-weighting overhead {overhead:.2f} % of an update")
+    assert overhead <= 2.0, (algo, term_s, stored_best)
 
 
 def test_speed_ratios():
-    """Ratios of the best rounds above; targets of the issue (run with the whole file)."""
+    """Ratios of the best rounds above (run with the whole file): vs SB3 and CleanRL, and the
+    re-weighting overhead."""
+    keys = [(a, impl, o) for a in ("td3", "sac") for impl in VARIANTS for o, _ in SHAPES]
+    keys += [(a, kind, 17) for a in ("td3", "sac") for kind in ("reweight", "stored")]
+    require(best_seconds, keys, "run the whole file (make bench)")
     rows = {}
     for algo in ("td3", "sac"):
         for obs_dim, _ in SHAPES:
-            t = {impl: best_seconds.get((algo, impl, obs_dim)) for impl in VARIANTS}
-            if any(v is None for v in t.values()):
-                pytest.skip("run the whole file: the ratios need every variant")
+            t = {impl: best_seconds[(algo, impl, obs_dim)] for impl in VARIANTS}
             rows[f"{algo} obs {obs_dim}"] = {
                 "updates_per_s": {k: round(1 / v, 1) for k, v in t.items()},
                 "vs_sb3": round(t["sb3"] / t["rc"], 2),
                 "vs_cleanrl": round(t["cleanrl"] / t["rc"], 2),
-                "reweight_overhead_pct": round(
-                    100 * best_seconds[("any", "reweight", 0)] / t["rc"], 2
-                ),
             }
+        reweight = best_seconds[(algo, "reweight", 17)] / best_seconds[(algo, "stored", 17)]
+        rows[f"{algo} obs 17"]["reweight_overhead_pct"] = round(100 * (reweight - 1), 2)
     out = Path(".benchmarks")
     out.mkdir(exist_ok=True)
     (out / "agent_speed_ratios.json").write_text(json.dumps({"threads": THREADS, **rows}, indent=2))
     print(json.dumps(rows, indent=2))
-    for name, row in rows.items():
-        assert row["reweight_overhead_pct"] <= 2.0, (name, row)
 
 
 def profile_breakdown(algo: str, obs_dim: int = 17, act_dim: int = 6, steps: int = STEPS) -> None:

@@ -18,6 +18,7 @@ import shimmy  # noqa: F401  (registers dm_control/ IDs)
 from dm_control import suite
 
 import rc_envs  # noqa: F401  (registers rc_envs/ IDs)
+from tests.benchmarks.targets import require, timed
 
 pytestmark = pytest.mark.benchmark
 
@@ -82,6 +83,8 @@ def test_whole_step_rate(benchmark, name, impl):
     benchmark.pedantic(
         episode, setup=lambda: step.__self__.reset() and None, rounds=8, warmup_rounds=1
     )
+    if not timed(benchmark):
+        return
     best_seconds[("whole", name, impl)] = benchmark.stats.stats.min / STEPS
     benchmark.extra_info["steps_per_s"] = STEPS / benchmark.stats.stats.mean
 
@@ -96,13 +99,18 @@ def test_wrapper_cost(benchmark, name, impl):
             step(action)
 
     benchmark.pedantic(many_steps, rounds=8, warmup_rounds=1)
+    if not timed(benchmark):
+        return
     best_seconds[("stub", name, impl)] = benchmark.stats.stats.min / STUB_STEPS
     benchmark.extra_info["us_per_step"] = 1e6 * benchmark.stats.stats.mean / STUB_STEPS
 
 
 def test_speed_targets():
-    if len(best_seconds) < len(TASKS) * 7:
-        pytest.skip("run the whole file: the ratios need every measurement of this run")
+    whole = ("rc_envs", "dm_control", "shimmy + flatten")
+    stub = ("rc_envs (unwrapped)", "rc_envs", "shimmy", "shimmy + flatten")
+    keys = [("whole", n, i) for n in TASKS for i in whole]
+    keys += [("stub", n, i) for n in TASKS for i in stub]
+    require(best_seconds, keys, "run the whole file (make bench)")
     lines = []
     for name in TASKS:
         ours = best_seconds[("whole", name, "rc_envs")]

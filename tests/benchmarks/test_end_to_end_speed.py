@@ -13,7 +13,9 @@ rounds): the SB3 time of a round beside an RC round over that RC round's time is
 and the median of the ``2 * ROUNDS`` paired ratios must meet the agents' speed target, RC >= 1.3x
 SB3, for both algorithms. Interleaving makes both sides see the same state of the machine: between
 separate runs of the benchmark SB3's time moved by 12 %, more than either side's rounds within one
-run. Results: ``.benchmarks/end_to_end_ratios.json`` and the benchmark's ``extra_info``.
+run. Results: ``.benchmarks/end_to_end_ratios.json`` and the benchmark's ``extra_info``. Under
+``--benchmark-disable`` one untimed round of each side runs and the test checks only that both made
+``UPDATES`` gradient steps (no speed is compared).
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ import pytest
 import rc_envs  # noqa: F401  (registers the IDs)
 from rc_agents import rc_sac, rc_td3
 from rc_agents.runlog import read_metrics
+from tests.benchmarks.targets import timed
 from tests.benchmarks.threads import THREADS, bench_threads  # noqa: F401  (autouse)
 
 pytestmark = pytest.mark.benchmark
@@ -45,6 +48,7 @@ def ours(algo: str):
     counter = iter(range(1000))
 
     def run():
+        run.rounds += 1
         with tempfile.TemporaryDirectory() as runs:
             name = f"bench{next(counter)}"
             module.main(
@@ -57,6 +61,7 @@ def ours(algo: str):
             last = read_metrics(Path(runs) / name, "iteration")[-1]
             assert last["updates"] == UPDATES, last
 
+    run.rounds = 0
     return run
 
 
@@ -107,8 +112,10 @@ def test_end_to_end_speed(benchmark, algo):
         sb3_s.append(time.perf_counter() - start)
 
     benchmark.group = f"end to end {algo} {ENV}"
-    benchmark.pedantic(ours(algo), setup=timed_sb3_round, rounds=ROUNDS, iterations=1)
-    if benchmark.stats is None:  # --benchmark-disable: one untimed round, nothing to compare
+    rc_round = ours(algo)
+    benchmark.pedantic(rc_round, setup=timed_sb3_round, rounds=ROUNDS, iterations=1)
+    if not timed(benchmark):  # --benchmark-disable: one untimed round of each side, no speed
+        assert rc_round.rounds == len(sb3_s) == 1  # each asserted its UPDATES gradient steps
         return
     timed_sb3_round()  # the closing SB3 round, so every RC round has an SB3 round on each side
     rc_s = list(benchmark.stats.stats.data)

@@ -22,6 +22,7 @@ pytest.importorskip("highway_env")
 from rc_envs.highway.highway import HighwayEnv  # noqa: E402  (needs highway-env)
 from rc_envs.highway.racetrack import RacetrackEnv  # noqa: E402
 from tests.benchmarks.stepping import step_rate  # noqa: E402
+from tests.benchmarks.targets import require  # noqa: E402
 
 pytestmark = pytest.mark.benchmark
 
@@ -61,8 +62,8 @@ def test_highway_family_raw_steps(benchmark, family):
 
 
 def test_highway_overhead():
-    if len(best) < 2 * len(PAIRS):
-        pytest.skip("run with the step benchmarks (make bench)")
+    names = [name for family in PAIRS for name in (family, f"{family} raw")]
+    require(best, names, "run the whole file (make bench)")
     overhead = {f: best[f"{f} raw"] / best[f] - 1.0 for f in PAIRS}
     best.update({f"{f} overhead": o for f, o in overhead.items()})
     assert max(overhead.values()) <= 0.10, best

@@ -20,6 +20,7 @@ import pytest
 import rc_envs  # noqa: F401  (registers rc_envs/ IDs)
 from rc_envs.pusht.controller import ScriptedPusher
 from tests.benchmarks.stepping import step_rate
+from tests.benchmarks.targets import require, timed
 
 pytestmark = pytest.mark.benchmark
 
@@ -56,10 +57,10 @@ def test_pusht_reset(benchmark):
     seeds = itertools.count()
     env.reset(seed=next(seeds))
     benchmark.pedantic(lambda: env.reset(seed=next(seeds)), rounds=200, iterations=1)
-    benchmark.extra_info["reset_ms_mean"] = 1e3 * benchmark.stats.stats.mean
+    if timed(benchmark):
+        benchmark.extra_info["reset_ms_mean"] = 1e3 * benchmark.stats.stats.mean
 
 
 def test_pusht_speed_targets():
-    if len(best) < 2:
-        pytest.skip("run with the step benchmarks (make bench)")
+    require(best, ["steps/s", "contact steps/s"], "run the whole file (make bench)")
     assert min(best.values()) >= 3000, best

@@ -18,6 +18,7 @@ import pytest
 
 import rc_envs  # noqa: F401  (registers rc_envs/ IDs)
 from tests.benchmarks.stepping import step_rate
+from tests.benchmarks.targets import require, timed
 
 pytestmark = pytest.mark.benchmark
 
@@ -41,6 +42,8 @@ def test_robot_reset(benchmark):
     seeds = itertools.count()
     env.reset(seed=next(seeds))
     benchmark.pedantic(lambda: env.reset(seed=next(seeds)), rounds=200, iterations=1)
+    if not timed(benchmark):
+        return
     best["reset_s"] = benchmark.stats.stats.min
     benchmark.extra_info["reset_ms_mean"] = 1e3 * benchmark.stats.stats.mean
     benchmark.extra_info["reset_ms_max"] = 1e3 * benchmark.stats.stats.max
@@ -60,11 +63,11 @@ def test_highway_fast_steps(benchmark):
                 env.reset()
 
     benchmark.pedantic(run, rounds=3, iterations=1)
-    benchmark.extra_info["steps_per_s_mean"] = n / benchmark.stats.stats.mean
+    if timed(benchmark):
+        benchmark.extra_info["steps_per_s_mean"] = n / benchmark.stats.stats.mean
 
 
 def test_robot_speed_targets():
-    if len(best) < 2:
-        pytest.skip("run with the step and reset benchmarks (make bench)")
+    require(best, ["steps/s", "reset_s"], "run the whole file (make bench)")
     assert best["steps/s"] >= 5000, best
     assert best["reset_s"] <= 0.030, best
