@@ -44,16 +44,21 @@ IGNORED_KEYS = frozenset(
     | {"eval_every", "eval_episodes", "checkpoint_every", "code_version"}
 )
 """config keys that cannot change the training data or are per-run by nature."""
-DERIVED_KEYS = frozenset({"algo", "reward_family", "reward_spec", "obs_dim", "action_dim"})
+DERIVED_KEYS = frozenset(
+    {"algo", "reward_family", "reward_spec", "obs_dim", "action_dim"}
+    | {"switch_margin", "base_value_range"}
+)
 """config keys that follow from the env flags (``algo`` is kept separately)."""
 CURRICULUM_KEYS = ("curriculum", "switch_step", "reset_on_switch")
 """flags that the variant label of a group (baseline, RC, static switch, reset) describes."""
-RC_KEYS = ("switch_threshold", "switch_patience")
+RC_KEYS = ("switch_rule", "switch_threshold", "switch_fraction", "switch_patience")
 """flags of the auto switch only; shown in the variant label where they vary."""
+TRANSITION_KEYS = ("transition", "ramp_steps")
+"""flags of how phase 1 begins; shown in the variant label where they vary."""
 UNUSED = {
-    "off": ("switch_threshold", "switch_patience", "switch_step", "reset_on_switch"),
+    "off": (*RC_KEYS, "switch_step", "reset_on_switch", *TRANSITION_KEYS),
     "auto": ("switch_step",),
-    "static": ("switch_threshold", "switch_patience"),
+    "static": RC_KEYS,
 }
 """flags a curriculum mode ignores: dropped from its settings so the baseline pairs with RC."""
 ALGO_NAMES = {"rc_td3": ("TD3", "RC-TD3"), "rc_sac": ("SAC", "RC-SAC")}
@@ -108,6 +113,12 @@ def load_run(path: Path) -> Run:
     settings = {k: v for k, v in config.items() if k not in IGNORED_KEYS and k not in DERIVED_KEYS}
     if settings.get("w_c") is None:
         settings["w_c"] = spec.get("w_c")
+    # Runs from before the switch rules and transitions used the paper rule and a hard switch.
+    settings.setdefault("transition", "hard")
+    settings.setdefault("ramp_steps", None)
+    if settings.get("curriculum") == "auto":  # each rule's parameters: only the rule's own
+        rule = settings.setdefault("switch_rule", "paper")
+        settings.pop("switch_fraction" if rule == "paper" else "switch_threshold", None)
     for key in UNUSED.get(settings.get("curriculum"), ()):
         settings.pop(key, None)
     return Run(
@@ -303,12 +314,13 @@ class Labels:
 
     def context(self, group: Group) -> str:
         """The differing flags outside the curriculum, e.g. ``total_timesteps=500000``."""
-        skip = set(CURRICULUM_KEYS) | set(RC_KEYS)
+        skip = set(CURRICULUM_KEYS) | set(RC_KEYS) | set(TRANSITION_KEYS)
         return self._label(group, [k for k in self.varying if k not in skip])
 
     def switch_rule(self, group: Group) -> str:
-        """The differing flags of the auto switch, e.g. ``switch_threshold=-30.0``."""
-        return self._label(group, RC_KEYS)
+        """The differing flags of the auto switch that the group's rule has, e.g.
+        ``switch_threshold=-30.0`` or ``switch_rule=scale-free, switch_fraction=0.05``."""
+        return self._label(group, [k for k in RC_KEYS if k in group.settings])
 
     def row(self, group: Group) -> str:
         """The task, with the context and switch rule in brackets where they differ."""
@@ -322,15 +334,24 @@ class Labels:
         if group.is_baseline:
             return base
         name = rc
+        step, total = s.get("switch_step"), s.get("total_timesteps")
+        if group.curriculum == "static" and _never(step, total):
+            return f"{base} on r_b"  # the switch lies beyond the budget: phase 0 throughout
         if group.curriculum == "static":
-            step, total = s.get("switch_step"), s.get("total_timesteps")
             name += f" static {_fraction(step, total)}"
         elif group.curriculum != "auto":
             name += f" {group.curriculum}"
+        if s.get("transition", "hard") == "ramp":
+            name += f", ramp {_fraction(s.get('ramp_steps'), None)}"
         if s.get("reset_on_switch", "none") != "none":
             name += f", reset {s['reset_on_switch']}"
         extra = self.switch_rule(group)
         return f"{name} ({extra})" if extra else name
+
+
+def _never(step: Any, total: Any) -> bool:
+    """Whether a static switch at ``step`` lies beyond a budget of ``total`` steps."""
+    return isinstance(step, (int, float)) and isinstance(total, (int, float)) and step > total
 
 
 def _fraction(step: Any, total: Any) -> str:
