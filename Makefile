@@ -10,7 +10,7 @@ TORCH_INDEX ?=
 export MUJOCO_GL ?= egl
 export PYOPENGL_PLATFORM ?= egl
 
-.PHONY: venv demo test test-slow bench results lint format clean
+.PHONY: venv demo test test-slow bench mutants results lint format clean
 
 venv: $(VENV)/.installed
 
@@ -35,6 +35,12 @@ test-slow: venv
 
 bench: venv
 	$(PY) -m pytest -q -m benchmark tests/benchmarks --benchmark-columns=mean,stddev,ops,rounds
+
+# Targeted mutation testing: each bug listed in scripts/mutants.py must fail the tests named beside
+# it (applied one at a time in a temporary git worktree of HEAD). Not part of `make test`: run it
+# before a release and after changing a test that guards one (a few minutes).
+mutants: venv
+	$(PY) scripts/mutants.py
 
 # The published results: tables, figures and report.md from the committed runs in docs/results/runs
 # and docs/results/highway/runs. tests/test_results.py reads these commands and checks that they
