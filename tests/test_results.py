@@ -1,9 +1,10 @@
 """The published results regenerate: the report over each results folder's runs/ writes exactly the
-committed tables, and the folder's README.md quotes them as they are and shows every figure."""
+committed tables and report.md, and the folder's README.md quotes them as they are and shows every figure."""
 
 from __future__ import annotations
 
 import dataclasses
+import re
 import shlex
 from pathlib import Path
 
@@ -64,6 +65,12 @@ def test_committed_tables_regenerate_byte_for_byte(folder, tmp_path):
     for name in committed:
         fresh = (tmp_path / "tables" / name).read_bytes()
         assert fresh == (root / "tables" / name).read_bytes(), name
+    # report.md too, byte for byte up to its figures section (figures are not drawn here), which
+    # must show exactly the committed figures.
+    text, _, figures = (root / "report.md").read_text(encoding="utf-8").partition("\n## Figures\n")
+    assert (tmp_path / "report.md").read_text(encoding="utf-8") == text
+    shown = re.findall(r"\]\(figures/([^)]+)\)", figures)
+    assert sorted(shown) == sorted(p.name for p in (root / "figures").glob("*.png"))
 
 
 def test_readme_quotes_the_committed_tables(folder):
