@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 import re
+import textwrap
 from collections import defaultdict
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -110,6 +111,12 @@ def _slug(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.=-]+", "_", text).strip("_")
 
 
+def _suptitle(fig: Figure, text: str, fontsize: float = 12) -> None:
+    """The figure's title, wrapped to its width (a long settings label would be cut off)."""
+    chars = max(20, int(fig.get_figwidth() * 72 / (0.6 * fontsize)))
+    fig.suptitle(textwrap.fill(text, chars, break_on_hyphens=False), fontsize=fontsize)
+
+
 def _save(fig: Figure, path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
@@ -170,7 +177,7 @@ def scatter_figures(groups: list[Group], out_dir: Path) -> list[Path]:
             ax.set_xlabel(f"{base_name}: {what}", fontsize=8)
             ax.set_ylabel(f"{rc_name}: {what}", fontsize=8)
             ax.grid(alpha=0.3)
-        fig.suptitle(f"{rc_name} vs {base_name} ({family}), report weight, last-window mean")
+        _suptitle(fig, f"{rc_name} vs {base_name} ({family}), report weight, last-window mean")
         paths.append(_save(fig, out_dir / f"scatter_{algo}_{family}.png"))
     return paths
 
@@ -227,7 +234,7 @@ def curve_figures(groups: list[Group], out_dir: Path) -> list[Path]:
             ax.set_ylabel("return at report w_c, running mean", fontsize=8)
             ax.legend(fontsize=6, title=CURVE_LEGEND, title_fontsize=6)
             ax.grid(alpha=0.3)
-        fig.suptitle(_task_title(algo, task, context), fontsize=10)
+        _suptitle(fig, _task_title(algo, task, context), fontsize=10)
         paths.append(_save(fig, _task_path(out_dir, "curves", algo, task, context)))
     return paths
 
@@ -307,9 +314,26 @@ def term_figures(groups: list[Group], out_dir: Path) -> list[Path]:
                 fontsize=6, title="variant, seed\ndashed: switch step", title_fontsize=6
             )
         what = _task_title(algo, task, context)
-        fig.suptitle(f"{what}: the reward's two parts per seed", fontsize=10)
+        _suptitle(fig, f"{what}: the reward's two parts per seed", fontsize=10)
         paths.append(_save(fig, _task_path(out_dir, "terms", algo, task, context)))
     return paths
+
+
+def threshold_curve(run: Run) -> tuple[np.ndarray, np.ndarray]:
+    """The Gamma of each check of ``run`` where it logged one that varies (the scale-free rule):
+    (steps, values) up to its switch; empty for a constant Gamma (drawn as a line) or none."""
+    if run.settings.get("switch_rule") != "scale-free":
+        return np.empty(0), np.empty(0)
+    points = []
+    for r in run.metrics("iteration"):
+        if r.get("threshold") is not None:
+            points.append((r["step"], r["threshold"]))
+        if r.get("switch_step") is not None:
+            break
+    if not points:
+        return np.empty(0), np.empty(0)
+    steps, values = zip(*points, strict=True)
+    return np.array(steps, dtype=np.float64), np.array(values, dtype=np.float64)
 
 
 def fit_loss_curve(run: Run) -> tuple[np.ndarray, np.ndarray]:
@@ -338,10 +362,15 @@ def switch_figures(groups: list[Group], out_dir: Path) -> list[Path]:
                 key=lambda g: (variant_order(g), labels.variant(g)),
             )
             runs = [(g, run) for g in panel for run in g.runs]
+            legend = "variant, seed\ndashed: switch step"
             for color, (g, run) in enumerate(runs):
                 steps, values = curves[id(run)]
                 c, label = f"C{color % 10}", f"{labels.variant(g)} s{run.seed}"
                 ax.plot(steps / 1000, values, color=c, lw=1.0, label=label)
+                t_steps, t_values = threshold_curve(run)
+                if t_steps.size:
+                    ax.plot(t_steps / 1000, t_values, color=c, ls=":", lw=0.9)
+                    legend = "variant, seed\ndashed: switch step\ndotted: its scale-free Γ"
                 if run.summary.get("switch_step") is not None:
                     ax.axvline(run.summary["switch_step"] / 1000, color=c, ls="--", lw=0.8)
             rules = {
@@ -354,10 +383,10 @@ def switch_figures(groups: list[Group], out_dir: Path) -> list[Path]:
             ax.set_title(f"w_c = {w:g}", fontsize=10)
             ax.set_xlabel("env steps [k]", fontsize=8)
             ax.set_ylabel("fit loss J_π,Q, per iteration", fontsize=8)
-            ax.legend(fontsize=6, title="variant, seed\ndashed: switch step", title_fontsize=6)
+            ax.legend(fontsize=6, title=legend, title_fontsize=6)
             ax.grid(alpha=0.3)
         what = _task_title(algo, task, context)
-        fig.suptitle(f"{what}: the switch rule's fit loss", fontsize=10)
+        _suptitle(fig, f"{what}: the switch rule's fit loss", fontsize=10)
         paths.append(_save(fig, _task_path(out_dir, "switch", algo, task, context)))
     return paths
 
@@ -402,7 +431,7 @@ def family_figures(groups: list[Group], out_dir: Path) -> list[Path]:
             ax.set_xlabel("training w_c", fontsize=8)
             ax.grid(alpha=0.3)
         axes[0].legend(fontsize=7)
-        fig.suptitle(f"{title}: last-window means, mean ± std over seeds")
+        _suptitle(fig, f"{title}: last-window means, mean ± std over seeds")
         paths.append(_save(fig, out_dir / f"{family}.png"))
     return paths
 

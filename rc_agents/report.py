@@ -42,6 +42,7 @@ from rc_agents.runlog import read_metrics, window_summary
 IGNORED_KEYS = frozenset(
     {"seed", "run_name", "runs_dir", "resume", "progress", "torch_threads", "device"}
     | {"eval_every", "eval_episodes", "checkpoint_every", "code_version"}
+    | {"print_every", "metrics_format"}
 )
 """config keys that cannot change the training data or are per-run by nature."""
 DERIVED_KEYS = frozenset(
@@ -547,7 +548,8 @@ def switch_cell(steps: list[float], seeds: int) -> str:
         return f"never (0/{seeds})"
     stat = Stat.of(s / 1000 for s in steps)
     assert stat is not None
-    return cell(stat) + switch_mark(len(steps), seeds)
+    digits = 0 if all(s % 1000 == 0 for s in steps) else 1  # 2250: "2.2", not "2"
+    return cell(stat, digits) + switch_mark(len(steps), seeds)
 
 
 def switch_table(groups: list[Group]) -> str | None:

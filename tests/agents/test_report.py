@@ -638,3 +638,21 @@ def test_transitions_rules_and_base_only_runs_get_their_own_groups_and_labels(tm
         "RC-TD3, ramp 100k (switch_rule=paper, switch_threshold=-50.0)",
         "TD3 on r_b",
     ]
+
+
+def test_switch_cells_keep_steps_that_are_not_whole_thousands():
+    assert report.switch_cell([2250.0], 1) == "2.2"  # all_configs shows 2.2 too, not "2"
+    assert report.switch_cell([48_000.0, 44_000.0], 2) == "46 ± 3"
+
+
+def test_figure_titles_wrap_to_the_figure_width():
+    from matplotlib.figure import Figure
+
+    from rc_agents import figures
+
+    fig = Figure(figsize=(4.6, 3.2))
+    long = "rc_td3 MobileRobot (env_kwargs.base_terms=gpv, total_timesteps=300000): the fit loss"
+    figures._suptitle(fig, long, fontsize=10)
+    lines = fig.get_suptitle().split("\n")
+    assert len(lines) > 1 and all(len(line) <= 55 for line in lines)
+    assert " ".join(lines) == long
