@@ -62,7 +62,12 @@ UNUSED = {
     "static": RC_KEYS,
 }
 """flags a curriculum mode ignores: dropped from its settings so the baseline pairs with RC."""
-ALGO_NAMES = {"rc_td3": ("TD3", "RC-TD3"), "rc_sac": ("SAC", "RC-SAC")}
+ALGO_NAMES = {
+    "rc_td3": ("TD3", "RC-TD3"),
+    "rc_sac": ("SAC", "RC-SAC"),
+    "sb3_td3": ("SB3 TD3", "SB3 RC-TD3"),
+    "sb3_sac": ("SB3 SAC", "SB3 RC-SAC"),
+}
 """algo -> (baseline name, curriculum name)."""
 MISSING = "–"
 

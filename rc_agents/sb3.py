@@ -21,8 +21,10 @@ See ``docs/sb3.md`` for the defaults, the fit loss of each algorithm and the pit
 
 from __future__ import annotations
 
+import json
 import math
 from operator import attrgetter
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -48,6 +50,8 @@ from rc_agents.curriculum import (
     scale_free_margin,
 )
 from rc_agents.envs import reward_family
+from rc_agents.runlog import RunLogger, summarize
+from rc_agents.session import code_version
 from rc_envs import RewardSpec, reward_spec_of
 
 __all__ = [
@@ -291,6 +295,12 @@ class RewardCurriculumCallback(BaseCallback):
     The weights are re-applied to ``model.replay_buffer`` at the start of every ``learn`` call, so
     a buffer restored with ``model.load_replay_buffer`` trains with the curriculum's phase.
     ``state_dict`` / ``load_state_dict`` carry the phase across processes.
+
+    ``run_dir``: also write the agents' run folder there (``config.json``, ``metrics.jsonl`` with
+    the same episode / iteration / switch records, ``summary.json`` over the last
+    ``summary_window`` steps at the end of every ``learn``), so ``python -m rc_agents.report`` reads
+    SB3 runs beside RC-TD3 / RC-SAC runs (algo ``sb3_td3`` / ``sb3_sac``). A folder that holds a run
+    is continued by ``learn(..., reset_num_timesteps=False)`` and refused otherwise.
     """
 
     def __init__(
@@ -308,6 +318,8 @@ class RewardCurriculumCallback(BaseCallback):
         fraction: float | None = None,
         transition: str = "hard",
         ramp_steps: int | None = None,
+        run_dir: str | Path | None = None,
+        summary_window: int = 50_000,
     ):
         super().__init__(verbose)
         if mode not in MODES:
@@ -328,6 +340,16 @@ class RewardCurriculumCallback(BaseCallback):
             raise ValueError(f"transition must be one of {TRANSITIONS}, got {transition!r}")
         if ramp_steps is not None and transition != "ramp":
             raise ValueError("ramp_steps is used only with transition='ramp'")
+        if (
+            isinstance(summary_window, bool)
+            or not isinstance(summary_window, int)
+            or summary_window < 1
+        ):
+            raise ValueError(f"summary_window must be a positive integer, got {summary_window!r}")
+        self.run_dir = None if run_dir is None else Path(run_dir)
+        self.summary_window = summary_window
+        self._run_log: RunLogger | None = None
+        self._episodes = 0
         if mode == "off" and transition != "hard":
             raise ValueError("a ramp needs a curriculum that switches (auto or static)")
         for name, value in (("steps_per_iter", steps_per_iter), ("fit_batches", fit_batches)):
@@ -432,7 +454,67 @@ class RewardCurriculumCallback(BaseCallback):
             self.model.num_timesteps // self.steps_per_iter + 1
         ) * self.steps_per_iter
         self._updates_seen = self.model._n_updates
+        if self.run_dir is not None:
+            self._open_run_dir()
         self._record()
+
+    def _open_run_dir(self) -> None:
+        """Write config.json for a new run, or continue the run already in ``run_dir``."""
+        fresh = self.locals.get("reset_num_timesteps", True)
+        config_path = self.run_dir / "config.json"
+        if fresh and config_path.exists():
+            raise ValueError(
+                f"{self.run_dir} already holds a run: continue it with "
+                "learn(..., reset_num_timesteps=False) or give another run_dir"
+            )
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        if fresh:
+            with open(config_path, "w", encoding="utf-8") as f:
+                json.dump(self._config(), f, indent=2)
+        self._run_log = RunLogger(self.run_dir)
+
+    def _config(self) -> dict[str, Any]:
+        """The run's settings in the agents' config.json keys (what the report groups by)."""
+        model, c, spec = self.model, self.curriculum, self.spec
+        env_spec = self.training_env.get_attr("spec", indices=[0])[0]
+        record: dict[str, Any] = {
+            "algo": f"sb3_{self._algo}",
+            "env_id": None if env_spec is None else env_spec.id,
+            "w_c": spec.w_c,
+            "env_kwargs": {},
+            "seed": model.seed,
+            "total_timesteps": int(self.locals.get("total_timesteps", 0)),
+            "steps_per_iter": self.steps_per_iter,
+            "learning_starts": model.learning_starts,
+            "buffer_size": model.buffer_size,
+            "batch_size": model.batch_size,
+            "learning_rate": model.learning_rate,
+            "tau": model.tau,
+            "gamma": model.gamma,
+            "n_envs": self.training_env.num_envs,
+            "curriculum": c.mode,
+            "switch_rule": c.rule if c.mode == "auto" else None,
+            "switch_threshold": c.threshold if c.mode == "auto" and c.rule == "paper" else None,
+            "switch_fraction": self._fraction_used(),
+            "switch_patience": c.patience,
+            "switch_step": c.static_step,
+            "reset_on_switch": c.reset_on_switch,
+            "transition": c.transition,
+            "ramp_steps": c.ramp_steps if c.transition == "ramp" else None,
+            "summary_window": self.summary_window,
+            "reward_family": _family(spec, self.training_env),
+            "reward_spec": spec.to_json(),
+            "code_version": code_version(),
+        }
+        if c.margin is not None:
+            record["switch_margin"] = c.margin
+        return record
+
+    def _fraction_used(self) -> float | None:
+        c = self.curriculum
+        if c.mode != "auto" or c.rule != "scale-free":
+            return None
+        return self.fraction or DEFAULT_SWITCH_FRACTION
 
     # ------------------------------------------------------------------ fit loss
     def _on_rollout_start(self) -> None:
@@ -440,6 +522,21 @@ class RewardCurriculumCallback(BaseCallback):
 
     def _on_training_end(self) -> None:
         self._account_updates()
+        if self._run_log is not None:
+            self._run_log.close()
+            self._run_log = None
+            summarize(
+                self.run_dir,
+                self.num_timesteps,
+                self.summary_window,
+                {
+                    "algo": f"sb3_{self._algo}",
+                    "seed": self.model.seed,
+                    "curriculum": self.curriculum.mode,
+                    "switch_step": self.curriculum.switch_step,
+                    "episodes": self._episodes,
+                },
+            )
 
     def _account_updates(self) -> None:
         """Account the actor updates of the train() call just made (SB3 calls train() only between
@@ -483,7 +580,7 @@ class RewardCurriculumCallback(BaseCallback):
             self._sums[i] += self.spec.term_vector(info["reward_terms"])
             self._lengths[i] += 1
             if dones[i]:
-                self._log_episode(i)
+                self._log_episode(i, info)
         if self.num_timesteps >= self._next_check:
             while self._next_check <= self.num_timesteps:
                 self._next_check += self.steps_per_iter
@@ -491,14 +588,25 @@ class RewardCurriculumCallback(BaseCallback):
         self._record()
         return True
 
-    def _log_episode(self, i: int) -> None:
-        sums, record = self._sums[i], self.logger.record_mean
-        record("episode/return", float(sums @ self._w_train))
-        record("episode/return_report", float(sums @ self._w_report))
-        record("episode/return_base", float(sums @ self._w_base))
-        record("episode/length", float(self._lengths[i]))
-        for name, value in zip(self.spec.terms, sums, strict=True):
-            record(f"episode/term/{name}", float(value))
+    def _log_episode(self, i: int, info: dict[str, Any]) -> None:
+        sums = self._sums[i]
+        episode: dict[str, Any] = {
+            "length": int(self._lengths[i]),
+            "return": float(sums @ self._w_train),
+            "return_report": float(sums @ self._w_report),
+            "return_base": float(sums @ self._w_base),
+            **{f"term/{name}": float(v) for name, v in zip(self.spec.terms, sums, strict=True)},
+        }
+        for key, value in episode.items():
+            self.logger.record_mean(f"episode/{key}", float(value))
+        if self._run_log is not None:
+            if "outcome" in info:
+                episode["outcome"] = None if info["outcome"] is None else str(info["outcome"])
+            if "is_success" in info:
+                episode["is_success"] = bool(info["is_success"])
+            episode.update(episode=self._episodes, phase=self.curriculum.phase)
+            self._run_log.log("episode", self.num_timesteps, episode)
+        self._episodes += 1
         self._sums[i] = 0.0
         self._lengths[i] = 0
 
@@ -508,6 +616,27 @@ class RewardCurriculumCallback(BaseCallback):
         switched = curriculum.observe(self.num_timesteps, self._fit_loss())
         if curriculum.progress != before:  # the switch, or a step of the ramp
             self._term_buffer().set_weights(curriculum.weights())
+        if self._run_log is not None:
+            self._run_log.log(
+                "iteration",
+                self.num_timesteps,
+                {
+                    "phase": curriculum.phase,
+                    "fit_loss": curriculum.last_fit_loss,
+                    "below": curriculum.below,
+                    "switch_step": curriculum.switch_step,
+                    "threshold": curriculum.current_threshold,
+                    "transition": curriculum.progress,
+                    "buffer": self.model.replay_buffer.size(),
+                    "updates": self.model._n_updates,
+                },
+            )
+            if switched:
+                self._run_log.log(
+                    "switch",
+                    self.num_timesteps,
+                    {"phase": 1, "reset_on_switch": curriculum.reset_on_switch},
+                )
         if not switched:
             return
         if curriculum.reset_on_switch == "weights":
@@ -615,6 +744,7 @@ def rc_td3(
     fraction: float | None = None,
     transition: str = "hard",
     ramp_steps: int | None = None,
+    run_dir: str | Path | None = None,
     steps_per_iter: int = 1000,
     policy: str | type = "MlpPolicy",
     **sb3_kwargs: Any,
@@ -630,7 +760,7 @@ def rc_td3(
     curriculum_kwargs = dict(
         mode=curriculum, threshold=threshold, patience=patience, switch_step=switch_step,
         reset_on_switch=reset_on_switch, rule=rule, fraction=fraction, transition=transition,
-        ramp_steps=ramp_steps,
+        ramp_steps=ramp_steps, run_dir=run_dir,
     )  # fmt: skip
     return _make("td3", env, steps_per_iter, policy, sb3_kwargs, curriculum_kwargs)
 
@@ -647,6 +777,7 @@ def rc_sac(
     fraction: float | None = None,
     transition: str = "hard",
     ramp_steps: int | None = None,
+    run_dir: str | Path | None = None,
     steps_per_iter: int = 1000,
     policy: str | type = "MlpPolicy",
     **sb3_kwargs: Any,
@@ -661,6 +792,6 @@ def rc_sac(
     curriculum_kwargs = dict(
         mode=curriculum, threshold=threshold, patience=patience, switch_step=switch_step,
         reset_on_switch=reset_on_switch, rule=rule, fraction=fraction, transition=transition,
-        ramp_steps=ramp_steps,
+        ramp_steps=ramp_steps, run_dir=run_dir,
     )  # fmt: skip
     return _make("sac", env, steps_per_iter, policy, sb3_kwargs, curriculum_kwargs)

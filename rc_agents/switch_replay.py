@@ -22,7 +22,12 @@ from rc_envs.spec import RewardSpec
 
 FRACTIONS = (0.05, 0.1, 0.2)
 """the scale-free rule's fractions rho the table replays."""
-PAPER_THRESHOLDS = {"rc_td3": rc_td3.DEFAULTS, "rc_sac": rc_sac.DEFAULTS}
+PAPER_THRESHOLDS = {
+    "rc_td3": rc_td3.DEFAULTS,
+    "rc_sac": rc_sac.DEFAULTS,
+    "sb3_td3": rc_td3.DEFAULTS,
+    "sb3_sac": rc_sac.DEFAULTS,
+}
 
 
 @dataclass(frozen=True)

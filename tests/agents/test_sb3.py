@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import json
 
 import gymnasium as gym
 import numpy as np
@@ -18,6 +19,7 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
 import rc_envs
+from rc_agents.runlog import read_metrics
 from rc_agents.sb3 import RewardCurriculumCallback, SB3TermReplayBuffer, rc_sac, rc_td3
 from rc_envs import RewardSpec
 from tests.agents.toy_envs import PENDULUM, REACH, REACH_ROBOT
@@ -537,3 +539,35 @@ def test_ramp_moves_the_buffers_weights_at_every_check_after_the_switch():
     for got, want in zip(seen, expected, strict=True):
         np.testing.assert_allclose(got, want.astype(np.float32), rtol=0, atol=1e-7)
     assert callback.curriculum.switch_step == 200
+
+
+def test_run_dir_writes_the_agents_run_folder_that_the_report_reads(tmp_path):
+    from rc_agents import report
+
+    run_dir = tmp_path / "sb3_run"
+    model, callback = rc_td3(
+        gym.make(REACH_ROBOT, max_episode_steps=20), "static", switch_step=300,
+        steps_per_iter=100, run_dir=run_dir, seed=0, **SMALL,
+    )  # fmt: skip
+    model.learn(400, callback=callback)
+    config = json.loads((run_dir / "config.json").read_text())
+    assert config["algo"] == "sb3_td3" and config["curriculum"] == "static"
+    assert config["reward_spec"]["terms"] == ["goal", "progress", "action"]
+    iterations = read_metrics(run_dir, "iteration")
+    assert [r["step"] for r in iterations] == [100, 200, 300, 400]
+    assert [r["phase"] for r in iterations] == [0, 0, 1, 1]
+    episodes = read_metrics(run_dir, "episode")
+    assert episodes and {"return_report", "term/goal", "phase", "outcome"} <= set(episodes[0])
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["total_steps"] == 400 and summary["switch_step"] == 300
+    model.learn(100, callback=callback, reset_num_timesteps=False)  # continues the same run
+    assert read_metrics(run_dir, "iteration")[-1]["step"] == 500
+    with pytest.raises(ValueError, match="already holds a run"):
+        model.learn(100, callback=callback)
+    run = report.load_run(run_dir)
+    groups = report.group_runs([run])
+    assert (
+        report.partitions(groups)[("sb3_td3", "robot")]
+        .variant(groups[0])
+        .startswith("SB3 RC-TD3 static")
+    )
