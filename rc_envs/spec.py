@@ -29,6 +29,14 @@ from typing import Any
 import numpy as np
 
 
+def check_finite_terms(terms: Mapping[str, float]) -> None:
+    """Raise ``ValueError`` naming the first term of one step's ``{name: value}`` that is NaN or
+    infinite (every env checks the terms of each step it returns, so a bad one stops that step)."""
+    for name, value in terms.items():
+        if not math.isfinite(value):
+            raise ValueError(f"reward term {name!r} is {value}: every reward term must be finite")
+
+
 def check_weight(name: str, value: float) -> float:
     """Return ``value`` as a float, or raise ``ValueError`` if it is negative or not finite."""
     try:

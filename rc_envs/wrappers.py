@@ -18,11 +18,22 @@ import gymnasium as gym
 import numpy as np
 
 from rc_envs.actions import clip_action
-from rc_envs.spec import BoundsLike, RewardSpec, TermRange, check_weight
+from rc_envs.spec import BoundsLike, RewardSpec, TermRange, check_finite_terms, check_weight
 from rc_envs.terms import action_l1_penalty
 
 # terms_fn(obs, action, reward, next_obs, info) -> {term name: unweighted value}
 TermsFn = Callable[[Any, np.ndarray, float, Any, dict], Mapping[str, float]]
+
+
+def _number(name: str, value: Any) -> float:
+    """A term's value as a float, or ``ValueError`` naming the term when it is not one number."""
+    if np.ndim(value) == 0:
+        try:
+            return float(value)
+        except (TypeError, ValueError):
+            pass
+    shown = f"an array of shape {np.shape(value)}" if np.ndim(value) else repr(value)
+    raise ValueError(f"terms_fn returned {shown} for term {name!r}, not one number")
 
 
 class DecomposedReward(gym.Wrapper):
@@ -32,7 +43,9 @@ class DecomposedReward(gym.Wrapper):
     it sees the wrapped env's own reward, so that reward can be one of the terms. The wrapper returns
     ``r = terms @ spec.weights()`` and puts the terms, as Python floats, in ``info["reward_terms"]``.
     Box actions are checked (NaN/inf or a wrong shape raise ``ValueError``) and clipped to the Box
-    before the wrapped env sees them; the terms see the clipped action.
+    before the wrapped env sees them; the terms see the clipped action. The terms are checked
+    too: a key the spec does not name, a missing one, a value that is not one number (an array)
+    or is NaN/inf raise ``ValueError`` naming the term, at the step that produced it.
 
     The spec is ``env.get_wrapper_attr("reward_spec")`` (``env.unwrapped`` is the wrapped env);
     give it a ``family`` (``RewardSpec(..., family="robot")``) to pick that family's agent defaults,
@@ -64,14 +77,26 @@ class DecomposedReward(gym.Wrapper):
         if self._box is not None:
             action = clip_action(action, self._low, self._high).astype(self._box.dtype)
         obs, reward, terminated, truncated, info = self.env.step(action)
-        terms = self._terms_fn(self._last_obs, action, float(reward), obs, info)
-        missing = set(self.reward_spec.terms) - set(terms)
-        if missing:
-            raise KeyError(f"terms_fn returned no value for {sorted(missing)}")
-        terms = {name: float(terms[name]) for name in self.reward_spec.terms}
+        terms = self._checked(self._terms_fn(self._last_obs, action, float(reward), obs, info))
         info = {**info, "reward_terms": terms}
         self._last_obs = obs
         return obs, self._reward(terms), terminated, truncated, info
+
+    def _checked(self, terms: Mapping[str, Any]) -> dict[str, float]:
+        """``terms_fn``'s values as Python floats in spec order, or ``ValueError`` naming the
+        unknown, missing, non-scalar or non-finite term."""
+        names = self.reward_spec.terms
+        if terms.keys() != set(names):
+            unknown = sorted(set(terms) - set(names))
+            missing = [name for name in names if name not in terms]
+            problems = [f"unknown term(s) {unknown}"] if unknown else []
+            problems += [f"no value for {missing}"] if missing else []
+            raise ValueError(
+                f"terms_fn returned {' and '.join(problems)}; the spec's terms are {list(names)}"
+            )
+        out = {name: _number(name, terms[name]) for name in names}
+        check_finite_terms(out)
+        return out
 
     def _reward(self, terms: Mapping[str, float]) -> float:
         return float(self.reward_spec.term_vector(terms) @ self._weights)

@@ -11,7 +11,7 @@ from dm_control import suite
 from dm_control.rl.control import PhysicsError
 
 from rc_envs.actions import clip_unit_action
-from rc_envs.spec import RewardSpec, TermRange, check_weight
+from rc_envs.spec import RewardSpec, TermRange, check_finite_terms, check_weight
 
 
 def dmc_reward_spec(w_c: float = 1.0) -> RewardSpec:
@@ -231,6 +231,7 @@ class DMControlEnv(gym.Env):
         values[1] = action_term
         reward = float(values.dot(self._weights))
         terms = {"task": task_term, "action": action_term}
+        check_finite_terms(terms)
         # dm_control ends an episode with discount 0 on a terminal state; any other end and the
         # time limit are truncations (dm_env's convention, as Shimmy maps it).
         terminated = discount is not None and discount == 0.0

@@ -20,7 +20,7 @@ from rc_envs.highway import rewards
 from rc_envs.highway.config import merge_config
 from rc_envs.highway.observation import observation_bounds
 from rc_envs.highway.sim import AbstractEnv, Vehicle
-from rc_envs.spec import RewardSpec, check_weight
+from rc_envs.spec import RewardSpec, check_finite_terms, check_weight
 
 
 class DrivingEnv(gym.Env):
@@ -125,6 +125,7 @@ class DrivingEnv(gym.Env):
             **self.lane_terms(vehicle, float(lateral)),
         }
         terms = {name: values[name] for name in self.reward_spec.terms}
+        check_finite_terms(terms)
         self._previous_action, self._lane = a, lane_id
         self._steps += 1
         r = float(self.reward_spec.term_vector(terms) @ self._weights)

@@ -13,7 +13,7 @@ from rc_envs.actions import clip_unit_action
 from rc_envs.pusht import geometry, rewards
 from rc_envs.pusht.render import render_frame
 from rc_envs.pusht.world import PUSHER_RADIUS, TABLE, WALL_HI, WALL_LO, WALL_RADIUS, PushWorld
-from rc_envs.spec import check_weight
+from rc_envs.spec import check_finite_terms, check_weight
 
 DT = 0.1  # control step (s): PushT's 10 Hz
 N_SUBSTEPS = 10  # physics steps of 0.01 s per control step (PushT's 100 Hz)
@@ -200,6 +200,7 @@ class PushTEnv(gym.Env):
             "action": float(rewards.action_reward(a)),
             "smoothness": float(rewards.smoothness_reward(a, self._prev)),
         }
+        check_finite_terms(terms)
         self._prev = a
         r = float(self.reward_spec.term_vector(terms) @ self._weights)
         truncated = not reached and self._steps >= self.time_limit

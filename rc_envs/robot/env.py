@@ -15,7 +15,7 @@ from rc_envs.robot import maps, rewards
 from rc_envs.robot.lidar import Lidar, LidarConfig
 from rc_envs.robot.model import ROBOT_Z, RobotWorld
 from rc_envs.robot.path import ReferencePath
-from rc_envs.spec import check_weight
+from rc_envs.spec import check_finite_terms, check_weight
 
 DT = 0.1  # control step (s)
 N_SUBSTEPS = 5  # physics steps of 0.02 s per control step
@@ -282,6 +282,7 @@ class MobileRobotEnv(gym.Env):
             "action": float(rewards.action_reward(a)),
             "path": float(rewards.path_reward(d_track)),
         }
+        check_finite_terms(terms)
         self._s = s_new
         r = float(self.reward_spec.term_vector(terms) @ self._weights)
         terminated = collided or reached
