@@ -26,7 +26,9 @@ def save_atomic(obj: dict[str, Any], path: Path) -> None:
 
 
 def load(path: Path) -> dict[str, Any]:
-    """Load a checkpoint with ``weights_only=True``: tensors and plain Python containers only."""
+    """Load a checkpoint with ``weights_only=True``: tensors and plain Python containers only,
+    every tensor mapped to the CPU (a run trained on CUDA loads anywhere; ``load_state_dict``
+    then copies the tensors to the run's device)."""
     return torch.load(Path(path), weights_only=True, map_location="cpu")
 
 
@@ -42,11 +44,12 @@ def rng_state(rng: np.random.Generator) -> dict[str, Any]:
     return state
 
 
-def set_rng_state(rng: np.random.Generator, state: dict[str, Any]) -> None:
-    """Restore what ``rng_state`` captured."""
+def set_rng_state(rng: np.random.Generator, state: dict[str, Any], cuda: bool = True) -> None:
+    """Restore what ``rng_state`` captured; the CUDA generators only with ``cuda`` (a run that
+    continues on the device it was saved from)."""
     rng.bit_generator.state = state["numpy"]
     version, internal, gauss = state["python"]
     random.setstate((version, tuple(internal), gauss))
     torch.set_rng_state(state["torch"])
-    if "cuda" in state:
+    if cuda and "cuda" in state:
         torch.cuda.set_rng_state_all(state["cuda"])

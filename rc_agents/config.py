@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import re
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -91,8 +92,12 @@ class TrainArgs:
     """continue the run in this directory exactly from its checkpoint.pt (no other flags)."""
     progress: bool = True
     """show a progress bar (steps/s, phase, latest episode return)."""
-    device: Literal["auto", "cpu", "cuda"] = "auto"
-    """where networks, batches and the update live; auto: CUDA when available, else CPU."""
+    print_every: int = 10
+    """with --no-progress, print one line (step, phase, last return, fit loss, steps/s) every
+    this many iterations, for job logs (0: never)."""
+    device: str = "auto"
+    """where networks, batches and the update live: auto (CUDA when available, else CPU), cpu,
+    cuda or cuda:N. May be given next to --resume (the continuation is then not bit-identical)."""
     torch_threads: int = 1
     """torch intra-op threads (0: torch's default). One is fastest for 2x256 nets at batch 128 on
     small CPUs and avoids thread oversubscription next to the simulator."""
@@ -105,8 +110,9 @@ class ConfigError(ValueError):
 DEFAULT_SWITCH_FRACTION = 0.05  # the paper's TD3 thresholds are about 5 % of V+ (docs/agents.md)
 DEFAULT_RAMP_STEPS = 100_000
 
-# Flags that cannot change a run's results: accepted next to --resume.
-RESUMABLE_FLAGS = ("resume", "progress")
+# Flags accepted next to --resume: the output flags, and the device (which changes the last bits).
+RESUMABLE_FLAGS = ("resume", "progress", "print_every", "device")
+DEVICE = re.compile(r"auto|cpu|cuda(:\d+)?")
 
 
 def parse_env_kwargs(pairs: tuple[str, ...] | list[str]) -> dict[str, Any]:
@@ -129,12 +135,25 @@ def parse_env_kwargs(pairs: tuple[str, ...] | list[str]) -> dict[str, Any]:
 
 
 def resolve_device(name: str) -> torch.device:
-    """The torch device of ``--device`` (``auto``: CUDA when available, else CPU)."""
+    """The torch device of ``--device`` (``auto``: CUDA when available, else CPU); ``cuda`` and
+    ``cuda:N`` must name a CUDA device this machine has."""
+    if not DEVICE.fullmatch(name):
+        raise ConfigError(f"--device must be auto, cpu, cuda or cuda:N, got {name!r}")
     if name == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    if name == "cuda" and not torch.cuda.is_available():
-        raise ConfigError("--device cuda, but this torch build or machine has no CUDA device")
-    return torch.device(name)
+    device = torch.device(name)
+    if device.type == "cuda":
+        count = torch.cuda.device_count() if torch.cuda.is_available() else 0
+        if count == 0:
+            raise ConfigError(
+                f"--device {name}, but this torch build or machine has no CUDA device"
+            )
+        if device.index is not None and device.index >= count:
+            raise ConfigError(
+                f"--device {name}, but this machine has {count} CUDA device(s): cuda:0 to "
+                f"cuda:{count - 1}"
+            )
+    return device
 
 
 def check_common(args: TrainArgs) -> None:
@@ -152,6 +171,7 @@ def check_common(args: TrainArgs) -> None:
         "eval_every": args.eval_every,
         "checkpoint_every": args.checkpoint_every,
         "torch_threads": args.torch_threads,
+        "print_every": args.print_every,
     }
     for name, value in {**positive, **non_negative}.items():
         if not isinstance(value, int) or isinstance(value, bool):
@@ -159,6 +179,11 @@ def check_common(args: TrainArgs) -> None:
         if value < (1 if name in positive else 0):
             bound = "positive" if name in positive else "non-negative"
             raise ConfigError(f"--{flag(name)} must be {bound}, got {value}")
+    if args.total_timesteps <= args.learning_starts:
+        raise ConfigError(
+            f"--total-timesteps {args.total_timesteps} is not above --learning-starts "
+            f"{args.learning_starts}: the run would make no gradient step"
+        )
     if not isinstance(args.buffer_size, int) or args.buffer_size < 2:
         raise ConfigError(f"--buffer-size must be an integer >= 2, got {args.buffer_size!r}")
     if not (math.isfinite(args.learning_rate) and args.learning_rate > 0):
@@ -173,8 +198,8 @@ def check_common(args: TrainArgs) -> None:
         not isinstance(h, int) or isinstance(h, bool) or h < 1 for h in args.hidden
     ):
         raise ConfigError(f"--hidden must be one or more positive integers, got {args.hidden}")
-    if args.device not in ("auto", "cpu", "cuda"):
-        raise ConfigError(f"--device must be auto, cpu or cuda, got {args.device!r}")
+    if not isinstance(args.device, str) or not DEVICE.fullmatch(args.device):
+        raise ConfigError(f"--device must be auto, cpu, cuda or cuda:N, got {args.device!r}")
     parse_env_kwargs(args.env_kwargs)
     if args.curriculum == "static":
         if args.switch_step is None:

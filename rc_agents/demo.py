@@ -47,7 +47,8 @@ class DemoArgs:
     env_id: str = "rc_envs/cartpole-swingup-v0"
     """the live runs' task: any rc_envs ID with an action term."""
     total_timesteps: int = 40_000
-    """environment steps of each live run (10k of them random warm-up)."""
+    """environment steps of each live run (10k of them random warm-up; a quarter of shorter
+    budgets)."""
     seed: int = 1
     """seed of both live runs."""
     runs_dir: str = "runs"
@@ -65,7 +66,8 @@ def live_runs(demo: DemoArgs, runs_dir: Path) -> dict[str, Path]:
     grid = sweep.SweepArgs(
         algos=["rc_td3"], envs=[demo.env_id], w_c=[1.0], seeds=[demo.seed],
         curricula=["off", "auto"], total_timesteps=demo.total_timesteps, runs_dir=str(runs_dir),
-        extra="--no-progress --eval-every 0 --summary-window 10000",
+        extra="--no-progress --eval-every 0 --summary-window 10000 "
+        f"--learning-starts {min(10_000, demo.total_timesteps // 4)}",
     )  # fmt: skip
     sweep.check(grid)
     runs_dir.mkdir(parents=True, exist_ok=True)

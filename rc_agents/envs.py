@@ -14,6 +14,7 @@ import numpy as np
 
 import rc_envs  # noqa: F401  (registers the rc_envs/* IDs)
 from rc_envs import RewardSpec, reward_spec_of
+from rc_envs.spec import check_finite_terms
 
 
 class EnvError(ValueError):
@@ -24,14 +25,16 @@ def make_env(env_id: str, w_c: float | None = None, kwargs: dict | None = None) 
     """``gym.make(env_id, **kwargs)`` (with ``w_c`` if given) checked for a RewardSpec and Box
     spaces.
 
-    Raises ``EnvError`` with a clear message for an unknown ID, bad keyword arguments, an env
-    without a RewardSpec or non-Box spaces.
+    Raises ``EnvError`` with a clear message for an unknown ID, a ``module:ID`` whose module does
+    not import, bad keyword arguments, an env without a RewardSpec or non-Box spaces.
     """
     kwargs = {**(kwargs or {}), **({} if w_c is None else {"w_c": w_c})}
     try:
         env = gym.make(env_id, **kwargs)
     except gym.error.Error as e:  # NameNotFound, VersionNotFound, NamespaceNotFound, ...
         raise EnvError(f"cannot make env {env_id!r}: {e}") from None
+    except ImportError as e:  # "module:ID" whose module (or what it imports) does not import
+        raise EnvError(f"cannot make env {env_id!r}: {str(e).splitlines()[0]}") from None
     except (TypeError, ValueError) as e:  # e.g. w_c given to an env that takes none, or invalid
         raise EnvError(f"cannot make env {env_id!r} with {kwargs}: {e}") from None
     try:
@@ -48,6 +51,24 @@ def make_env(env_id: str, w_c: float | None = None, kwargs: dict | None = None) 
         env.close()
         raise EnvError(f"env {env_id!r}: the action space must be bounded, got {env.action_space}")
     return env
+
+
+def checked_terms(spec: RewardSpec, info: dict[str, Any]) -> np.ndarray:
+    """One step's ``info["reward_terms"]`` as the term vector (float64, spec order).
+
+    Raises ``ValueError`` naming a missing or non-finite term, before the step is used.
+    """
+    if "reward_terms" not in info:
+        raise ValueError("the step's info has no 'reward_terms'")
+    try:
+        terms = spec.term_vector(info["reward_terms"])
+    except KeyError as e:
+        raise ValueError(
+            f"info['reward_terms'] has no term {e}; the spec's terms are {list(spec.terms)}"
+        ) from None
+    if not np.isfinite(terms).all():  # one vector check per step; the helper names the term
+        check_finite_terms(dict(zip(spec.terms, terms.tolist(), strict=True)))
+    return terms
 
 
 def reward_family(env: gym.Env) -> str | None:

@@ -7,7 +7,7 @@ from collections.abc import Callable
 import gymnasium as gym
 import numpy as np
 
-from rc_agents.envs import EpisodeTracker
+from rc_agents.envs import EpisodeTracker, checked_terms
 from rc_envs import reward_spec_of
 
 
@@ -17,7 +17,8 @@ def evaluate(
     """Mean episode record of ``episodes`` episodes of the deterministic policy ``act``.
 
     Episode ``i`` is reset with seed ``seed + i``, so evaluations draw nothing from the training
-    RNGs and a resumed run evaluates exactly as an uninterrupted one.
+    RNGs and a resumed run evaluates exactly as an uninterrupted one. A missing or non-finite
+    term raises ``ValueError`` naming it.
     """
     tracker = EpisodeTracker(reward_spec_of(env))
     spec = tracker.spec
@@ -27,7 +28,7 @@ def evaluate(
         done = False
         while not done:
             obs, _, terminated, truncated, info = env.step(act(obs))
-            tracker.add(spec.term_vector(info["reward_terms"]))
+            tracker.add(checked_terms(spec, info))
             done = terminated or truncated
         records.append(tracker.finish(info))
     out: dict[str, float] = {}

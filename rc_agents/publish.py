@@ -3,15 +3,16 @@
     python -m rc_agents.publish runs/ docs/results/runs/
 
 For every run below the source that has a ``summary.json`` (written only when a run finishes), the
-destination gets ``config.json``, ``summary.json`` and ``metrics.jsonl.gz`` (gzip, fixed mtime, so
-re-publishing an unchanged run rewrites identical bytes). Checkpoints, TensorBoard events and logs
-are never copied. A run already published with the same summary is left alone; ``rc_agents.report``
+destination gets ``config.json`` (without the fields that only describe the training machine,
+``MACHINE_KEYS``), ``summary.json`` and ``metrics.jsonl.gz`` (gzip, fixed mtime, so re-publishing an
+unchanged run rewrites identical bytes). Checkpoints, TensorBoard events and logs are never copied. A run already published with the same summary is left alone; ``rc_agents.report``
 reads the gzipped metrics as they are.
 """
 
 from __future__ import annotations
 
 import gzip
+import json
 import shutil
 import sys
 from dataclasses import dataclass
@@ -20,7 +21,8 @@ from typing import Annotated
 
 import tyro
 
-FILES = ("config.json", "summary.json")
+MACHINE_KEYS = ("runs_dir", "resume")
+"""config.json fields that are paths on the training machine: dropped from published configs."""
 
 
 @dataclass
@@ -44,8 +46,10 @@ def publish_run(run_dir: Path, dest_dir: Path) -> bool:
     ):
         return False
     target.mkdir(parents=True, exist_ok=True)
-    for name in FILES:
-        shutil.copyfile(run_dir / name, target / name)
+    config = json.loads((run_dir / "config.json").read_text(encoding="utf-8"))
+    with open(target / "config.json", "w", encoding="utf-8") as f:
+        json.dump({k: v for k, v in config.items() if k not in MACHINE_KEYS}, f, indent=2)
+    shutil.copyfile(summary, target / "summary.json")
     with (
         open(run_dir / "metrics.jsonl", "rb") as src,
         open(target / "metrics.jsonl.gz", "wb") as f,

@@ -215,7 +215,9 @@ class RCSAC:
         )
 
     def end_iteration(self) -> dict[str, float | None]:
-        """Means of the iteration's losses (the fit loss is kept for the next curriculum check)."""
+        """Means of the iteration's losses: ``actor_loss`` (what the actor optimiser minimised,
+        entropy term included), ``fit_loss_iter`` (J_{pi,Q}, kept for the next curriculum check),
+        ``critic_loss``; the entropy and alpha."""
         if self._n:
             fit, critic, actor, entropy = (self._sums / self._n).tolist()
         else:

@@ -131,6 +131,7 @@ class RCTD3:
     def _reset_stats(self) -> None:
         # Accumulated on the device: no host sync per update, one .item() per iteration.
         self._fit_sum = torch.zeros((), device=self.device)
+        self._actor_sum = torch.zeros((), device=self.device)
         self._critic_sum = torch.zeros((), device=self.device)
         self._fit_n = self._critic_n = 0
 
@@ -176,6 +177,7 @@ class RCTD3:
             polyak(self.critic_target, self.critic, a.tau)  # TD3: both targets on delayed steps
             polyak(self.actor_target, self.actor, a.tau)
             self._fit_sum -= q1_pi.detach().mean()  # the curriculum's fit loss J_{pi,Q}
+            self._actor_sum += actor_loss.detach()  # what the actor step minimised
             self._fit_n += 1
 
     @torch.no_grad()
@@ -195,12 +197,19 @@ class RCTD3:
         return reward[:, None] + a.gamma * (1.0 - terminated)[:, None] * q_next
 
     def end_iteration(self) -> dict[str, float | None]:
-        """Means of the iteration's losses (the fit loss is kept for the next curriculum check)."""
+        """Means of the iteration's losses: ``actor_loss`` (what the actor optimiser minimised),
+        ``fit_loss_iter`` (J_{pi,Q}, kept for the next curriculum check), ``critic_loss``."""
         fit = self._fit_sum.item() / self._fit_n if self._fit_n else None
+        actor = self._actor_sum.item() / self._fit_n if self._fit_n else None
         critic = self._critic_sum.item() / self._critic_n if self._critic_n else None
         self._last_fit = fit
         self._reset_stats()
-        return {"actor_loss": fit, "critic_loss": critic, "updates": self.updates}
+        return {
+            "fit_loss_iter": fit,
+            "critic_loss": critic,
+            "actor_loss": actor,
+            "updates": self.updates,
+        }
 
     def fit_loss(self) -> float | None:
         """Mean J_{pi,Q} = -Q1(s, pi(s)) over the previous iteration's actor updates."""

@@ -12,6 +12,13 @@ from typing import Any
 # Keys whose values depend on wall-clock time; everything else in metrics.jsonl is deterministic.
 WALL_CLOCK_KEYS = ("sps", "time")
 
+METRICS_FORMAT = 2
+"""What the keys of ``metrics.jsonl`` mean, recorded as ``metrics_format`` in ``config.json``. 2:
+both agents log ``actor_loss`` (the loss their actor optimiser minimised) and ``fit_loss_iter``
+(the iteration's mean fit loss J_{pi,Q}). 1 (no ``metrics_format``): RC-TD3's ``actor_loss`` held
+its fit loss -Q1 (the same value unless the actor loss was edited) and it logged no
+``fit_loss_iter``. ``fit_loss``, the value each check saw, means the same in both."""
+
 
 def _clean(value: Any) -> Any:
     """JSON-safe scalars: NaN/inf become None (strict JSON has no NaN)."""

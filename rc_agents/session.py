@@ -12,11 +12,14 @@ progress bar, and offers the agent's main loop a handful of calls (Algorithm 1 o
         run.end_iteration(agent, agent.end_iteration())       # log, evaluate, checkpoint
     run.finish(agent)
 
+With ``--no-progress`` the run prints one status line every ``--print-every`` iterations instead.
+
 Exact resumption: checkpoints are written only at iteration boundaries. Every episode is reset with
 a seed drawn from the run's numpy generator, and the checkpoint stores that seed and the actions taken
 since; on resume the env is reset with the seed and the actions are replayed, which restores the env
 exactly for any env that is deterministic given its reset seed (checked: the replayed observation
-must equal the stored one bit for bit).
+must equal the stored one bit for bit). A checkpoint loads on any device (``--device`` may be
+given next to ``--resume``), exactly only on the one it was written on.
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ import dataclasses
 import json
 import random
 import subprocess
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -42,15 +46,16 @@ from rc_agents.config import (
     TrainArgs,
     changed_fields,
     check_common,
+    flag,
     parse_env_kwargs,
     resolve,
     resolve_device,
     resolve_switch,
 )
 from rc_agents.curriculum import RewardCurriculum, scale_free_margin
-from rc_agents.envs import EpisodeTracker, make_env, reward_family
+from rc_agents.envs import EnvError, EpisodeTracker, checked_terms, make_env, reward_family
 from rc_agents.evaluation import evaluate
-from rc_agents.runlog import RunLogger, summarize
+from rc_agents.runlog import METRICS_FORMAT, RunLogger, summarize
 from rc_envs import reward_spec_of
 
 CHECKPOINT_FORMAT = 2  # 2: torch.optim.Adam state dicts, nn.Sequential actors
@@ -72,6 +77,39 @@ def code_version() -> str:
     except (OSError, subprocess.SubprocessError):
         return __version__
     return f"{__version__}+g{commit}{'.dirty' if dirty else ''}"
+
+
+def saved_code_version(run_dir: Path, state: dict) -> str:
+    """The code version that wrote a checkpoint: its own record, else the run's config.json's
+    (checkpoints from before they recorded it), else "unknown"."""
+    if "code_version" in state:
+        return str(state["code_version"])
+    try:
+        config = json.loads((run_dir / "config.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return "unknown"
+    return str(config.get("code_version", "unknown"))
+
+
+def incompatible(run_dir: Path, state: dict, cause: str) -> ConfigError:
+    """The one-line refusal of a checkpoint this code cannot load, naming both code versions."""
+    return ConfigError(
+        f"--resume {run_dir}: the checkpoint was written by code version "
+        f"{saved_code_version(run_dir, state)} and this code version {code_version()} cannot "
+        f"load it ({cause.splitlines()[0]}); resume it with the code that wrote it"
+    )
+
+
+def resumed_args(args: TrainArgs, state: dict, run_dir: Path) -> TrainArgs:
+    """The checkpoint's flags, with the output flags and a ``--device`` given next to --resume."""
+    saved = state["args"]
+    unknown = sorted(set(saved) - {f.name for f in dataclasses.fields(args)})
+    if unknown:
+        raise incompatible(run_dir, state, f"flags unknown here: {', '.join(unknown)}")
+    given = {"resume": None, "progress": args.progress, "print_every": args.print_every}
+    if args.device != "auto":
+        given["device"] = args.device
+    return type(args)(**{**saved, **given})
 
 
 class Agent(Protocol):
@@ -156,6 +194,8 @@ class Session:
         self._resume_state: dict | None = None
         self.logger: RunLogger | None = None
         self.bar: tqdm | None = None
+        self._code_version = code_version()
+        self._printed = (0, time.perf_counter())  # step and time of the last status line
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -176,10 +216,10 @@ class Session:
         if args.resume is not None:
             extra = [f for f in changed_fields(args) if f not in RESUMABLE_FLAGS]
             if extra:
-                flags = ", ".join("--" + f.replace("_", "-") for f in extra)
+                flags = ", ".join("--" + flag(f) for f in extra)
                 raise ConfigError(
                     f"--resume continues a run with its saved flags; drop {flags} "
-                    f"(only {', '.join('--' + f for f in RESUMABLE_FLAGS[1:])} may be given)"
+                    "(only --no-progress, --print-every and --device may be given)"
                 )
             run_dir = Path(args.resume)
             if not (run_dir / "checkpoint.pt").is_file():
@@ -194,9 +234,26 @@ class Session:
                 raise ConfigError(
                     f"--resume {run_dir}: checkpoint is {state.get('algo')}, not {algo}"
                 )
-            args = type(args)(**{**state["args"], "resume": None, "progress": args.progress})
+            try:
+                args = resumed_args(args, state, run_dir)
+            except (KeyError, TypeError) as e:
+                raise incompatible(run_dir, state, f"{type(e).__name__}: {e}") from None
         check_common(args)
-        device = resolve_device(args.device)
+        try:
+            device = resolve_device(args.device)
+        except ConfigError as e:
+            if state is None:
+                raise
+            raise ConfigError(
+                f"--resume {run_dir} continues on the run's device: {e} (add --device cpu to "
+                "continue on the CPU)"
+            ) from None
+        if state is not None and str(device) != state["args"].get("device"):
+            print(
+                f"note: {run_dir} trained on {state['args'].get('device')} and continues on "
+                f"{device}: the continuation is not bit-identical to an uninterrupted run",
+                file=sys.stderr,
+            )
         env = make_env(args.env_id, args.w_c, parse_env_kwargs(args.env_kwargs))
         family = reward_family(env)
         others = {k: v for k, v in defaults.items() if k != "switch_threshold"}
@@ -214,7 +271,7 @@ class Session:
             raise ConfigError(
                 f"{e} (env family {family!r}); or pass --switch-threshold for the paper rule"
             ) from None
-        args = dataclasses.replace(args, device=device.type)
+        args = dataclasses.replace(args, device=str(device))
         if check is not None:
             try:
                 check(args, env)
@@ -234,11 +291,11 @@ class Session:
         session._resume_state = state
         return session
 
-    def open(self) -> None:
-        """Create the run directory and logs (a fresh run) or truncate them to the checkpoint."""
+    def open(self, metrics_offset: int | None = None) -> None:
+        """Create the run directory and logs (a fresh run), or truncate ``metrics.jsonl`` to
+        ``metrics_offset`` bytes and TensorBoard to ``self.step`` (a resumed one)."""
         self.run_dir.mkdir(parents=True, exist_ok=True)
-        state = self._resume_state
-        if state is None:
+        if metrics_offset is None:
             config = {
                 "algo": self.algo,
                 **dataclasses.asdict(self.args),
@@ -248,19 +305,19 @@ class Session:
                 **self._switch_record(),
                 "obs_dim": self.obs_dim,
                 "action_dim": self.action_dim,
-                "code_version": code_version(),
+                "code_version": self._code_version,
+                "metrics_format": METRICS_FORMAT,
             }
             with open(self.run_dir / "config.json", "w", encoding="utf-8") as f:
                 json.dump(config, f, indent=2)
             self.logger = RunLogger(self.run_dir)
             self._new_episode()
         else:
-            self.logger = RunLogger(
-                self.run_dir, offset=state["metrics_offset"], purge_step=state["step"] + 1
-            )
+            self.logger = RunLogger(self.run_dir, offset=metrics_offset, purge_step=self.step + 1)
+        self._printed = (self.step, time.perf_counter())
         self.bar = tqdm(
             total=self.args.total_timesteps,
-            initial=self.step if state is None else state["step"],
+            initial=self.step,
             unit="step",
             dynamic_ncols=True,
             disable=not self.args.progress,
@@ -276,21 +333,39 @@ class Session:
         return {"switch_margin": c.margin, "base_value_range": [low, high]}
 
     def restore(self, agent: Agent) -> None:
-        """Open the run; when resuming, restore agent and session from the checkpoint exactly."""
-        self.open()
-        state = self._resume_state
-        self._resume_state = None
+        """Open the run; when resuming, restore agent and session from the checkpoint exactly.
+
+        A checkpoint this code cannot load is refused with a ``ConfigError`` naming both code
+        versions; a finished run is only reported (``finish`` then rewrites its summary).
+        """
+        state, self._resume_state = self._resume_state, None
         if state is None:
+            self.open()
             return
-        agent.load_state_dict(state["agent"])
-        self.buffer.load_state_dict(state["buffer"])
-        self.curriculum.load_state_dict(state["curriculum"])
-        self.tracker.load_state_dict(state["tracker"])
-        self.step, self.iteration = int(state["step"]), int(state["iteration"])
-        self.episode, self.last_return = int(state["episode"]), state["last_return"]
-        self.elapsed = float(state["elapsed"])
-        self._replay_episode(int(state["episode_seed"]), state["episode_actions"], state["obs"])
-        checkpoint.set_rng_state(self.rng, state["rng"])
+        try:
+            agent.load_state_dict(state["agent"])
+            self.buffer.load_state_dict(state["buffer"])
+            self.curriculum.load_state_dict(state["curriculum"])
+            self.tracker.load_state_dict(state["tracker"])
+            self.step, self.iteration = int(state["step"]), int(state["iteration"])
+            self.episode, self.last_return = int(state["episode"]), state["last_return"]
+            self.elapsed = float(state["elapsed"])
+            offset, rng = int(state["metrics_offset"]), state["rng"]
+            seed, actions, obs = int(state["episode_seed"]), state["episode_actions"], state["obs"]
+        except (KeyError, TypeError, ValueError, RuntimeError) as e:
+            raise incompatible(self.run_dir, state, f"{type(e).__name__}: {e}") from e
+        if self.done:
+            print(
+                f"{self.run_dir} finished at step {self.step} (--total-timesteps "
+                f"{self.args.total_timesteps}): nothing to resume; summary in summary.json",
+                flush=True,
+            )
+            return
+        self.open(offset)
+        self._replay_episode(seed, actions, obs)
+        # The CUDA generators only on the device they were saved from (elsewhere they do not apply).
+        same_device = str(self.device) == state["args"].get("device")
+        checkpoint.set_rng_state(self.rng, rng, cuda=same_device)
 
     def _replay_episode(self, seed: int, actions: torch.Tensor, obs: torch.Tensor) -> None:
         self._obs, _ = self.env.reset(seed=seed)
@@ -332,8 +407,13 @@ class Session:
         for _ in range(n):
             obs = self._obs
             action = self.random_action() if self.warming_up else policy(obs)
-            next_obs, _, terminated, truncated, info = self.env.step(action)
-            terms = spec.term_vector(info["reward_terms"])
+            try:
+                next_obs, _, terminated, truncated, info = self.env.step(action)
+                terms = checked_terms(spec, info)
+            except ValueError as e:  # bad action or terms: stop before anything is stored
+                raise EnvError(
+                    f"{self.args.env_id} at env step {self.step + 1} (episode {self.episode}): {e}"
+                ) from e
             done = terminated or truncated
             # Store `terminated` only: a truncated episode is bootstrapped through (Gymnasium's
             # time-limit semantics); its real final observation is kept (cleanrl's final-obs fix).
@@ -414,13 +494,33 @@ class Session:
         if c.last_fit_loss is not None:
             postfix["fit"] = f"{c.last_fit_loss:.1f}"
         self.bar.set_postfix(postfix, refresh=False)
+        if not a.progress and a.print_every and self.iteration % a.print_every == 0:
+            print(self._status_line(), flush=True)
+
+    def _status_line(self) -> str:
+        """``step=… phase=… return=… fit_loss=… sps=…``, the line ``--no-progress`` prints; sps
+        counts the env steps per wall second since the previous line."""
+        step, t = self._printed
+        now = time.perf_counter()
+        self._printed = (self.step, now)
+        c = self.curriculum
+        ret = "-" if self.last_return is None else f"{self.last_return:.1f}"
+        fit = "-" if c.last_fit_loss is None else f"{c.last_fit_loss:.4g}"
+        sps = (self.step - step) / max(now - t, 1e-9)
+        return (
+            f"step={self.step}/{self.args.total_timesteps} phase={c.phase} return={ret} "
+            f"fit_loss={fit} sps={sps:.0f}"
+        )
 
     def evaluate(self, agent: Agent) -> dict[str, float]:
         """Deterministic evaluation, logged as kind ``eval``."""
         if self._eval_env is None:
             self._eval_env = make_env(self.args.env_id, self.args.w_c, self.env_kwargs)
         seed = self.args.seed * 1_000_003 + 7919 * self.iteration  # independent of the train RNGs
-        result = evaluate(self._eval_env, agent.act, self.args.eval_episodes, seed)
+        try:
+            result = evaluate(self._eval_env, agent.act, self.args.eval_episodes, seed)
+        except ValueError as e:
+            raise EnvError(f"{self.args.env_id}, evaluation at step {self.step}: {e}") from e
         self.logger.log("eval", self.step, result)
         return result
 
@@ -429,6 +529,7 @@ class Session:
         offset = self.logger.flush()
         state = {
             "format": CHECKPOINT_FORMAT,
+            "code_version": self._code_version,
             "algo": self.algo,
             "args": dataclasses.asdict(self.args),
             "step": self.step,
@@ -452,8 +553,9 @@ class Session:
 
     def finish(self, agent: Agent) -> dict[str, Any]:
         """Write ``summary.json``, close logs and envs; returns the summary."""
-        self.bar.close()
-        self.logger.close()
+        if self.bar is not None:  # None: a finished run resumed, nothing was opened
+            self.bar.close()
+            self.logger.close()
         summary = summarize(
             self.run_dir,
             self.step,

@@ -107,6 +107,7 @@ def test_resume_from_the_command_line(tmp_path):
     assert first.returncode == 0, first.stderr[-3000:]
     again = run("rc_td3", "--resume", str(tmp_path / "r"))
     assert again.returncode == 0, again.stderr[-3000:]  # already complete: nothing left to do
+    assert f"{tmp_path / 'r'} finished at step 1000" in again.stdout
 
 
 @pytest.mark.parametrize(
@@ -116,6 +117,9 @@ def test_resume_from_the_command_line(tmp_path):
         (["--env-id", "Pendulum-v1"], "no RewardSpec"),
         (["--total-timesteps", "-1"], "--total-timesteps must be positive"),
         (["--curriculum", "static"], "needs --switch-step"),
+        (["--env-id", "my_env:Foo-v0"], "cannot make env 'my_env:Foo-v0': No module named"),
+        (["--total-timesteps", "5000"], "--total-timesteps 5000 is not above --learning-starts"),
+        (["--device", "cuda:x"], "--device must be auto, cpu, cuda or cuda:N"),
     ],
 )
 def test_bad_flags_exit_with_a_clear_message(flags, message, tmp_path):

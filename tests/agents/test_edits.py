@@ -106,10 +106,11 @@ def test_td3_bc_actor_term(monkeypatch, tmp_path):
     for agent in (edited, plain):
         torch.manual_seed(1)  # the same target noise for both
         agent.update(batch(), w)
-    # the same fit loss (-Q1 before the step), a different actor step
-    assert edited.end_iteration()["actor_loss"] == pytest.approx(
-        plain.end_iteration()["actor_loss"]
-    )
+    # the same fit loss (-Q1 before the step); actor_loss is the loss each actor minimised
+    logged, unedited = edited.end_iteration(), plain.end_iteration()
+    assert logged["fit_loss_iter"] == pytest.approx(unedited["fit_loss_iter"])
+    assert unedited["actor_loss"] == pytest.approx(unedited["fit_loss_iter"])
+    assert logged["actor_loss"] != pytest.approx(logged["fit_loss_iter"])
     e, p = edited.actor.state_dict(), plain.actor.state_dict()
     assert any(not torch.equal(e[k], p[k]) for k in e)
     tiny_run(module, tmp_path)

@@ -142,6 +142,30 @@ def test_auto_without_a_paper_threshold_takes_the_scale_free_rule_from_the_bound
     )
 
 
+def test_resume_keeps_the_scale_free_reference(tmp_path, monkeypatch):
+    """The scale-free rule's highest fit loss so far is curriculum state: a resumed run checks
+    against the same Gamma (checkpoint at 750 after the reference was set, crash at 1050)."""
+    kw = {"env_id": PENDULUM_COSTS, "switch_threshold": None, "switch_fraction": 1e-4,
+          "total_timesteps": 1200, "checkpoint_every": 5}  # fmt: skip
+    rc_td3.main(tiny(rc_td3, tmp_path, run_name="full", **kw))
+    full = read_metrics(tmp_path / "full")
+    thresholds = [r["threshold"] for r in full if r["kind"] == "iteration"]
+    assert thresholds[0] is None and len({t for t in thresholds if t is not None}) > 1
+    original = Session.end_iteration
+
+    def crashing(self, agent, metrics):
+        original(self, agent, metrics)
+        if self.iteration == 7:
+            raise Crash
+
+    monkeypatch.setattr(Session, "end_iteration", crashing)
+    with pytest.raises(Crash):
+        rc_td3.main(tiny(rc_td3, tmp_path, run_name="part", **kw))
+    monkeypatch.setattr(Session, "end_iteration", original)
+    rc_td3.main(rc_td3.Args(resume=str(tmp_path / "part")))
+    assert deterministic(read_metrics(tmp_path / "part")) == deterministic(full)
+
+
 def run_to_switch(module, tmp_path, reset: str):
     """A session stepped to just before a static switch at step 450, and its agent."""
     args = tiny(
@@ -210,7 +234,7 @@ def test_reset_buffer_on_switch_empties_the_buffer_only(algo, tmp_path):
 
 
 def test_per_family_defaults_are_resolved_and_written_to_config(tmp_path):
-    dmc = dict(env_id="rc_envs/cartpole-swingup-v0", total_timesteps=1, learning_starts=1)
+    dmc = dict(env_id="rc_envs/cartpole-swingup-v0", total_timesteps=1, learning_starts=0)
     cases = [
         (rc_td3, dmc, {"gamma": 0.999, "switch_threshold": -50.0, "exploration_noise_start": None}),
         (rc_sac, dmc, {"gamma": 0.99, "switch_threshold": -50.0}),
