@@ -35,7 +35,8 @@ class TrainArgs:
     """further keyword arguments of ``gym.make`` as KEY=VALUE (VALUE parsed as JSON when it is, e.g.
     ``base_terms=gpv time_limit=200``); written to config.json."""
     seed: int = 1
-    """seed of numpy, torch, python and the env episodes; same seed on CPU -> same metrics."""
+    """seed of numpy, torch, python and the env episodes; the same seed on the same machine (CPU
+    model and packages) gives the same metrics (docs/agents.md, "Reproducibility")."""
     total_timesteps: int = 1_000_000
     """environment steps T of the run."""
     steps_per_iter: int = 1000
