@@ -6,7 +6,13 @@ Convention of the tutorials (docs/tutorials/README.md):
   directory;
 - a ```python file=NAME block is written to NAME in that directory (a module the tutorial then
   imports or a command runs) and does not run itself;
-- every other block (```bash, ```console, ```text, ...) is shown only.
+- a ```text block right after a python block is that block's documented output: the test compares
+  it with what the block printed: text exactly (runs of spaces aside), integers exactly and
+  decimals within one unit of their last printed digit, or every number within the relative
+  tolerance the fence gives, ```text rtol=0.2 (training runs differ a little between CPUs and
+  library versions); ```text unordered compares the lines in any order (a parallel sweep's),
+  ```text unchecked not at all (timings);
+- every other block (```bash, ```console, ...) is shown only.
 
 ``python tests/test_tutorials.py docs/tutorials/01-environments.md`` runs one tutorial in the
 current directory, as the test does in a temporary one; with ``--update-outputs`` it also replaces
@@ -17,6 +23,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import math
 import os
 import re
 import subprocess
@@ -61,11 +68,68 @@ class _Tee(io.StringIO):
         return super().write(text)
 
 
+NUMBER = re.compile(
+    r"([-+]?(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?|(?<![\w])[-+]?(?:nan|inf)(?![\w]))"
+)
+OUTPUT_OPTIONS = ("rtol", "unordered", "unchecked")
+
+
+def output_options(info: str) -> dict[str, float | bool]:
+    """The options of a ```text fence: ``rtol=<float>``, ``unordered``, ``unchecked``."""
+    options: dict[str, float | bool] = {"rtol": 0.0, "unordered": False, "unchecked": False}
+    for word in info.split():
+        key, _, value = word.partition("=")
+        if key not in OUTPUT_OPTIONS or (key == "rtol") != bool(value):
+            raise ValueError(f"unknown ```text option {word!r} (known: {OUTPUT_OPTIONS})")
+        options[key] = float(value) if value else True
+    return options
+
+
+def same_number(printed: str, documented: str, rtol: float) -> bool:
+    """Within ``rtol`` of the documented number, plus one unit of its last digit if it has decimals
+    (with ``rtol`` 0: integers exactly, decimals as printed)."""
+    x, y = float(printed), float(documented)
+    if x == y:
+        return True
+    if math.isnan(x) or math.isnan(y):
+        return math.isnan(x) and math.isnan(y)
+    if re.fullmatch(r"[-+]?\d+", documented):
+        return abs(x - y) <= rtol * abs(y)
+    mantissa, _, exponent = documented.lower().partition("e")
+    digits = len(mantissa.partition(".")[2])
+    unit = 10.0 ** (int(exponent or 0) - digits)
+    return abs(x - y) <= rtol * abs(y) + unit * (1 + 1e-9)
+
+
+def output_mismatch(printed: str, documented: str, info: str = "") -> str | None:
+    """Why ``printed`` does not match the ``documented`` output under ``info``'s options (None if
+    it does): the same text, runs of whitespace aside, the same integers, and decimals within
+    ``rtol`` plus one unit of their last printed digit."""
+    options = output_options(info)
+    if options["unchecked"]:
+        return None
+    lines = [printed.strip().splitlines(), documented.strip().splitlines()]
+    if options["unordered"]:
+        lines = [sorted(ls) for ls in lines]
+    if len(lines[0]) != len(lines[1]):
+        return f"{len(lines[0])} lines printed, {len(lines[1])} documented"
+    for got, want in zip(*lines, strict=True):
+        a, b = NUMBER.split(" ".join(got.split())), NUMBER.split(" ".join(want.split()))
+        same = len(a) == len(b) and a[::2] == b[::2]
+        numbers = zip(a[1::2], b[1::2], strict=False)
+        if not (same and all(same_number(x, y, options["rtol"]) for x, y in numbers)):
+            return f"printed    {got!r}\ndocumented {want!r} (rtol {options['rtol']})"
+    return None
+
+
 def run_tutorial(path: Path, update_outputs: bool = False) -> None:
-    """Run ``path``'s python blocks in order in one namespace, in the current directory."""
+    """Run ``path``'s python blocks in order in one namespace, in the current directory, and
+    compare what each printed with the documented output after it (``output_mismatch``)."""
     text = path.read_text(encoding="utf-8")
     namespace: dict = {"__name__": "__main__"}
     outputs: dict[int, str] = {}  # first line of a python block -> what it printed
+    documented = documented_outputs(text)
+    mismatches = []
     for lang, info, line, code in blocks(text):
         if lang != "python":
             continue
@@ -79,8 +143,26 @@ def run_tutorial(path: Path, update_outputs: bool = False) -> None:
         with contextlib.redirect_stdout(_Tee()) as out:
             exec(compiled, namespace)
         outputs[line] = out.getvalue()
+        if line in documented:
+            why = output_mismatch(outputs[line], *documented[line])
+            if why:
+                mismatches.append(f"{path.name}: the block at line {line}:\n{why}")
     if update_outputs:
         path.write_text(with_outputs(text, outputs), encoding="utf-8")
+    elif mismatches:
+        raise AssertionError("documented outputs differ:\n" + "\n".join(mismatches))
+
+
+def documented_outputs(text: str) -> dict[int, tuple[str, str]]:
+    """First line of each python block -> (the ```text block right after it, its fence options)."""
+    lines, found, out = text.splitlines(), blocks(text), {}
+    for (lang, info, line, code), nxt in zip(found, found[1:], strict=False):
+        if lang != "python" or info or nxt[0] != "text":
+            continue
+        end = line - 1 + code.count("\n")  # index of the closing fence of the python block
+        if all(not s.strip() for s in lines[end + 1 : nxt[2] - 2]):
+            out[line] = (nxt[3], nxt[1])
+    return out
 
 
 def with_outputs(text: str, outputs: dict[int, str]) -> str:
@@ -156,6 +238,28 @@ def test_with_outputs():
     assert with_outputs(text, {2: "1\n", 8: ""}) == text.replace("old", "1")
     empty = "```python\nprint(2)\n```\n```text\n```\nafter\n"
     assert with_outputs(empty, {2: "2\n"}) == empty.replace("text\n", "text\n2\n")
+
+
+def test_output_mismatch():
+    assert output_mismatch("a  1.0\n", "a 1.0000001") is None
+    assert "rtol" in output_mismatch("a 1.0", "a 1.2")
+    assert output_mismatch("a 1.0 b", "a 1.1 b") is None  # one unit of the last digit
+    assert output_mismatch("a 1.00 b", "a 1.25 b", "rtol=0.2") is None
+    assert output_mismatch("a 1.00 b", "a 1.25 b", "rtol=0.1") is not None
+    assert output_mismatch("21 scalars", "23 scalars") is not None  # integers exactly ...
+    assert output_mismatch("21 scalars", "23 scalars", "rtol=0.1") is None  # ... unless rtol
+    assert output_mismatch("4.9e-06", "5.0e-06") is None
+    assert output_mismatch("4.8e-06", "5.0e-06") is not None
+    assert output_mismatch("a 1.0 c", "a 1.0 b") is not None  # text must match
+    assert output_mismatch("x\ny", "y\nx") is not None
+    assert output_mismatch("x\ny", "y\nx", "unordered") is None
+    assert output_mismatch("infos inf", "infos inf") is None
+    assert output_mismatch("nan 2", "nan 2") is None and output_mismatch("1", "1\n2") is not None
+    assert output_mismatch("took 3 s", "took 9 s", "unchecked") is None
+    with pytest.raises(ValueError, match="unknown"):
+        output_options("rtol")
+    text = "```python\nprint(1)\n```\n\n```text rtol=0.1\n1\n```\n```python\nx = 2\n```\n"
+    assert documented_outputs(text) == {2: ("1\n", "rtol=0.1")}
 
 
 def test_every_tutorial_has_python_and_known_options():
