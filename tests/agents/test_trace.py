@@ -62,6 +62,10 @@ def make_traced(algo: str):
 # normalised steps amplify rounding differences (measured: < 3e-3 relative on losses by update 300),
 # so the rest of the trace is checked with a band that still catches any change of the maths.
 EXACT, EXACT_RTOL, LATE_RTOL = 100, 1e-5, 1e-2
+# The parameter checksums drift further across CPUs (kernel dispatch: AVX2 vs AVX-512, MKL on AMD
+# vs Intel): measured up to 2e-5 of the parameters' magnitude by update 100 on an AVX2-only AMD
+# EPYC. A change of the maths moves them by orders of magnitude more.
+CHECKSUM_RTOL = 1e-4
 
 
 @pytest.mark.parametrize("algo", ["td3", "sac"])
@@ -87,6 +91,8 @@ def test_autograd_update_reproduces_the_recorded_trace(algo):
             break
         assert got_sums.keys() == want_sums.keys()
         for name in want_sums:
-            np.testing.assert_allclose(
-                got_sums[name], want_sums[name], rtol=EXACT_RTOL, err_msg=name
-            )
+            # [sum, sum of |p|]: the signed sum cancels (-21 of a magnitude of 2360 for the TD3
+            # actor), so its tolerance is relative to the magnitude.
+            signed, magnitude = want_sums[name]
+            assert got_sums[name][0] == pytest.approx(signed, abs=CHECKSUM_RTOL * magnitude), name
+            assert got_sums[name][1] == pytest.approx(magnitude, rel=CHECKSUM_RTOL), name
