@@ -50,7 +50,7 @@ from rc_agents.curriculum import (
     scale_free_margin,
 )
 from rc_agents.envs import reward_family
-from rc_agents.runlog import RunLogger, summarize
+from rc_agents.runlog import METRICS_FORMAT, RunLogger, summarize
 from rc_agents.session import code_version
 from rc_envs import RewardSpec, reward_spec_of
 
@@ -505,6 +505,7 @@ class RewardCurriculumCallback(BaseCallback):
             "reward_family": _family(spec, self.training_env),
             "reward_spec": spec.to_json(),
             "code_version": code_version(),
+            "metrics_format": METRICS_FORMAT,
         }
         if c.margin is not None:
             record["switch_margin"] = c.margin
