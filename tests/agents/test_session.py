@@ -98,6 +98,22 @@ def test_checkpoint_then_resume_equals_an_uninterrupted_run(algo, env_id, tmp_pa
     assert summary_a["switch_step"] == summary_b["switch_step"] == 600
 
 
+def crash_then_resume(module, tmp_path, monkeypatch, run_name, after_iteration, **kw):
+    """Run ``tiny(**kw)`` as ``run_name``, crash it after ``after_iteration``, resume it."""
+    original = Session.end_iteration
+
+    def crashing(self, agent, metrics):
+        original(self, agent, metrics)
+        if self.iteration == after_iteration:
+            raise Crash
+
+    monkeypatch.setattr(Session, "end_iteration", crashing)
+    with pytest.raises(Crash):
+        module.main(tiny(module, tmp_path, run_name=run_name, **kw))
+    monkeypatch.setattr(Session, "end_iteration", original)
+    module.main(module.Args(resume=str(tmp_path / run_name)))
+
+
 def test_resume_mid_ramp_equals_an_uninterrupted_run(tmp_path, monkeypatch):
     """The ramp's weights depend on the switch step and the step: a checkpoint mid-ramp resumes
     onto the same blend (switch at 600, ramp over 450 steps, checkpoint at 750, crash at 1050)."""
@@ -107,18 +123,7 @@ def test_resume_mid_ramp_equals_an_uninterrupted_run(tmp_path, monkeypatch):
     ramp = [(r["step"], r["transition"]) for r in full if r["kind"] == "iteration"]
     assert ramp[3:] == [(600, 0.0), (750, pytest.approx(1 / 3)), (900, pytest.approx(2 / 3)),
                         (1050, 1.0), (1200, 1.0)]  # fmt: skip
-    original = Session.end_iteration
-
-    def crashing(self, agent, metrics):
-        original(self, agent, metrics)
-        if self.iteration == 7:
-            raise Crash
-
-    monkeypatch.setattr(Session, "end_iteration", crashing)
-    with pytest.raises(Crash):
-        rc_td3.main(tiny(rc_td3, tmp_path, run_name="part", **kw))
-    monkeypatch.setattr(Session, "end_iteration", original)
-    rc_td3.main(rc_td3.Args(resume=str(tmp_path / "part")))
+    crash_then_resume(rc_td3, tmp_path, monkeypatch, "part", after_iteration=7, **kw)
     assert deterministic(read_metrics(tmp_path / "part")) == deterministic(full)
     config = json.loads((tmp_path / "part" / "config.json").read_text())
     assert (config["transition"], config["ramp_steps"]) == ("ramp", 450)
@@ -151,18 +156,7 @@ def test_resume_keeps_the_scale_free_reference(tmp_path, monkeypatch):
     full = read_metrics(tmp_path / "full")
     thresholds = [r["threshold"] for r in full if r["kind"] == "iteration"]
     assert thresholds[0] is None and len({t for t in thresholds if t is not None}) > 1
-    original = Session.end_iteration
-
-    def crashing(self, agent, metrics):
-        original(self, agent, metrics)
-        if self.iteration == 7:
-            raise Crash
-
-    monkeypatch.setattr(Session, "end_iteration", crashing)
-    with pytest.raises(Crash):
-        rc_td3.main(tiny(rc_td3, tmp_path, run_name="part", **kw))
-    monkeypatch.setattr(Session, "end_iteration", original)
-    rc_td3.main(rc_td3.Args(resume=str(tmp_path / "part")))
+    crash_then_resume(rc_td3, tmp_path, monkeypatch, "part", after_iteration=7, **kw)
     assert deterministic(read_metrics(tmp_path / "part")) == deterministic(full)
 
 
