@@ -23,14 +23,12 @@ if (
     os.environ["MUJOCO_GL"] = "egl"
     os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
 
-import gymnasium as gym
-
 from rc_envs.dmc import DMC_IDS, register_dmc_envs
 from rc_envs.highway import register_highway_envs
 from rc_envs.interop import ConstraintCost, VectorReward
 from rc_envs.pusht import register_pusht_envs
 from rc_envs.robot import register_robot_envs
-from rc_envs.spec import RewardSpec, TermRange
+from rc_envs.spec import RewardSpec, TermRange, reward_spec_of
 from rc_envs.wrappers import ActionPenalty, DecomposedReward
 
 __all__ = [
@@ -44,22 +42,6 @@ __all__ = [
     "reward_spec_of",
 ]
 __version__ = "0.1.0"
-
-
-def reward_spec_of(env: gym.Env) -> RewardSpec:
-    """The RewardSpec of ``env``, found on it, any wrapper around it, or its unwrapped env.
-
-    Raises ``TypeError`` naming the env when it carries none.
-    """
-    try:
-        spec = env.get_wrapper_attr("reward_spec")
-    except AttributeError:
-        spec = None
-    if not isinstance(spec, RewardSpec):
-        raise TypeError(
-            f"{env} has no RewardSpec: use an rc_envs ID or wrap it in rc_envs.DecomposedReward"
-        )
-    return spec
 
 
 register_dmc_envs()

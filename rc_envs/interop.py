@@ -21,13 +21,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from rc_envs.spec import RewardSpec
-
-
-def _spec_of(env: Any) -> RewardSpec:
-    from rc_envs import reward_spec_of  # the package imports this module
-
-    return reward_spec_of(env)
+from rc_envs.spec import RewardSpec, reward_spec_of
 
 
 def reward_space_of(
@@ -74,7 +68,7 @@ class VectorReward(gym.Wrapper):
         bounds: Mapping[str, tuple[float, float]] | None = None,
         dtype: type = np.float32,
     ):
-        spec = _spec_of(env)
+        spec = reward_spec_of(env)
         super().__init__(env)
         self.reward_spec = spec
         self._dtype = np.dtype(dtype)
@@ -114,7 +108,7 @@ class ConstraintCost(gym.Wrapper):
     """
 
     def __init__(self, env: gym.Env):
-        spec = _spec_of(env)
+        spec = reward_spec_of(env)
         super().__init__(env)
         self.reward_spec = spec
         self._w_task = spec.weights(0.0)

@@ -24,9 +24,12 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    import gymnasium as gym
 
 
 def check_finite_terms(terms: Mapping[str, float]) -> None:
@@ -298,3 +301,19 @@ class RewardSpec:
             np.asarray(reward_terms[name], dtype=np.float64).reshape(-1) for name in self.terms
         ]
         return np.stack(columns, axis=1)
+
+
+def reward_spec_of(env: gym.Env) -> RewardSpec:
+    """The RewardSpec of ``env``, found on it, any wrapper around it, or its unwrapped env.
+
+    Raises ``TypeError`` naming the env when it carries none.
+    """
+    try:
+        spec = env.get_wrapper_attr("reward_spec")
+    except AttributeError:
+        spec = None
+    if not isinstance(spec, RewardSpec):
+        raise TypeError(
+            f"{env} has no RewardSpec: use an rc_envs ID or wrap it in rc_envs.DecomposedReward"
+        )
+    return spec
