@@ -23,7 +23,7 @@ $(VENV)/.installed: pyproject.toml Makefile
 	touch $@
 
 demo: venv
-	$(PY) -m rc_agents.demo
+	$(PY) -m rc_agents.experiments.demo
 
 # pytest exits 5 when it collects nothing: an empty selection must not pass.
 test: venv
@@ -46,8 +46,8 @@ mutants: venv
 # and docs/results/highway/runs. tests/test_results.py reads these commands and checks that they
 # regenerate the committed tables.
 results: venv
-	$(PY) -m rc_agents.report docs/results/runs --out docs/results
-	$(PY) -m rc_agents.report docs/results/highway/runs --out docs/results/highway --window 10000
+	$(PY) -m rc_agents.experiments.report docs/results/runs --out docs/results
+	$(PY) -m rc_agents.experiments.report docs/results/highway/runs --out docs/results/highway --window 10000
 
 lint: venv
 	$(VENV)/bin/ruff format --check .

@@ -5,6 +5,12 @@
 
 See ``docs/agents.md``. Agents use environments only through ``rc_envs.RewardSpec`` and the info
 schema (``info["reward_terms"]``).
+
+Two wings. The modules here are the agents' wing: the agents (rc_td3, rc_sac), what they share
+(nets, buffer, curriculum), the run plumbing (session, config, envs, evaluation, runlog,
+checkpoint) and the SB3 adapter (sb3). ``rc_agents.experiments`` is the experiment tooling (sweeps,
+the report, scores, publish, the demo): it runs the agents as commands and reads their run folders,
+and nothing in the agents' wing imports it (tests/test_layout.py checks the import graph).
 """
 
 __version__ = "0.1.0"

@@ -298,9 +298,10 @@ class RewardCurriculumCallback(BaseCallback):
 
     ``run_dir``: also write the agents' run folder there (``config.json``, ``metrics.jsonl`` with
     the same episode / iteration / switch records, ``summary.json`` over the last
-    ``summary_window`` steps at the end of every ``learn``), so ``python -m rc_agents.report`` reads
-    SB3 runs beside RC-TD3 / RC-SAC runs (algo ``sb3_td3`` / ``sb3_sac``). A folder that holds a run
-    is continued by ``learn(..., reset_num_timesteps=False)`` and refused otherwise.
+    ``summary_window`` steps at the end of every ``learn``), so
+    ``python -m rc_agents.experiments.report`` reads SB3 runs beside RC-TD3 / RC-SAC runs (algo
+    ``sb3_td3`` / ``sb3_sac``). A folder that holds a run is continued by
+    ``learn(..., reset_num_timesteps=False)`` and refused otherwise.
     """
 
     def __init__(

@@ -87,7 +87,7 @@ MUTANTS = [
     Mutant("summary window of the last 50k steps doubled", "rc_agents/runlog.py",
            'e["step"] > total_steps - window]', 'e["step"] > total_steps - 2 * window]',
            "tests/agents/test_session.py::test_run_directory_contents_and_summary"),
-    Mutant("report std over the population, not the sample", "rc_agents/report.py",
+    Mutant("report std over the population, not the sample", "rc_agents/experiments/grouping.py",
            "/ (len(v) - 1) if len(v) > 1", "/ len(v) if len(v) > 1",
            "tests/test_results.py"),
     Mutant("ramp ignored: the full reward at the switch", "rc_agents/curriculum.py",

@@ -11,21 +11,21 @@ from pathlib import Path
 import pytest
 import tyro
 
-from rc_agents import report
+from rc_agents.experiments import report
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "docs" / "results"
 
 
 def makefile_report_commands() -> dict[str, report.ReportArgs]:
-    """The ``rc_agents.report`` commands of the Makefile's ``results`` target, by results folder
+    """The ``rc_agents.experiments.report`` commands of the Makefile's ``results`` target, by results folder
     (relative to docs/results): the one place that says how each folder is drawn."""
     lines = (ROOT / "Makefile").read_text(encoding="utf-8").split("\n")
     recipe = lines[lines.index("results: venv") + 1 :]
     recipe = recipe[: next(i for i, line in enumerate(recipe) if not line.startswith("\t"))]
     commands = {}
     for line in recipe:
-        argv = shlex.split(line.split("-m rc_agents.report", 1)[1])
+        argv = shlex.split(line.split("-m rc_agents.experiments.report", 1)[1])
         args = tyro.cli(report.ReportArgs, args=argv)
         commands[str(Path(args.out).relative_to("docs/results"))] = args
     return commands

@@ -1,8 +1,8 @@
 #!/bin/bash
-# A sweep as a Slurm job array: array task K runs point K of `python -m rc_agents.sweep --list`.
+# A sweep as a Slurm job array: array task K runs point K of `python -m rc_agents.experiments.sweep --list`.
 #
 # The array must cover the grid: with GRID as below,
-#   N=$(python -m rc_agents.sweep "${GRID[@]}" --list | wc -l)     # 16 here
+#   N=$(python -m rc_agents.experiments.sweep "${GRID[@]}" --list | wc -l)     # 16 here
 # and either edit --array=0-$((N - 1)) below or override it when submitting:
 #   sbatch --array=0-$((N - 1)) docs/examples/sweep.sbatch
 # (`--list` prints INDEX<TAB>NAME<TAB>COMMAND, so `--list | grep` also finds a point's index).
@@ -28,4 +28,4 @@ RUNS_DIR=${RUNS_DIR:-$HOME/rc-runs}
 
 # --cpus-per-task matches the torch threads of one run (the agents' default: 1); for more, set
 # both, e.g. --cpus-per-task=2 and --extra="--torch-threads 2" after "${GRID[@]}".
-srun python -m rc_agents.sweep "${GRID[@]}" --runs-dir "$RUNS_DIR" --index "$SLURM_ARRAY_TASK_ID"
+srun python -m rc_agents.experiments.sweep "${GRID[@]}" --runs-dir "$RUNS_DIR" --index "$SLURM_ARRAY_TASK_ID"

@@ -3,7 +3,7 @@ with the committed runs beside them."""
 
 from __future__ import annotations
 
-from rc_agents import demo
+from rc_agents.experiments import demo
 from tests.agents.test_report import write_run
 
 

@@ -13,9 +13,10 @@ import numpy as np
 import pytest
 import torch
 
-from rc_agents import publish, rc_sac, rc_td3, report
+from rc_agents import rc_sac, rc_td3
 from rc_agents.config import ConfigError, check_common, resolve_device
 from rc_agents.envs import EnvError
+from rc_agents.experiments import grouping, publish
 from rc_agents.runlog import METRICS_FORMAT, WALL_CLOCK_KEYS, read_metrics
 from rc_agents.session import Session, code_version
 from rc_envs import RewardSpec
@@ -235,7 +236,7 @@ def test_the_report_groups_runs_of_both_metrics_formats(tmp_path):
 
     old = write_run(tmp_path, "old", curriculum="auto", seed=1)
     new = write_run(tmp_path, "new", curriculum="auto", seed=2, metrics_format=2, print_every=10)
-    assert report.load_run(old).settings == report.load_run(new).settings
+    assert grouping.load_run(old).settings == grouping.load_run(new).settings
 
 
 # ---------------------------------------------------------------------------- publish

@@ -6,7 +6,7 @@ import gzip
 
 import pytest
 
-from rc_agents import publish
+from rc_agents.experiments import publish
 from rc_agents.runlog import read_metrics
 
 

@@ -12,7 +12,15 @@ import numpy as np
 import pytest
 import tyro
 
-from rc_agents import figures, paper_results, report, scores
+from rc_agents.experiments import (
+    aggregate,
+    figures,
+    grouping,
+    paper_results,
+    report,
+    scores,
+    tables,
+)
 from rc_agents.runlog import summarize
 from rc_envs.dmc import dmc_reward_spec
 from rc_envs.pusht import rewards as pusht_rewards
@@ -130,9 +138,9 @@ def test_grouping_keeps_static_switch_steps_budgets_and_env_kwargs_apart(tmp_pat
         write_run(tmp_path, f"short_{seed}", seed=seed, curriculum="off", total=100_000)
         write_run(tmp_path, f"gpv_{seed}", seed=seed, env_kwargs={"base_terms": "gpv"})
         write_run(tmp_path, f"new_{seed}", seed=seed, future_flag="x", curriculum="off")
-    groups = report.group_runs(report.load_runs(tmp_path))
+    groups = grouping.group_runs(grouping.load_runs(tmp_path))
     assert len(groups) == 8 and all(len(g.runs) == 2 for g in groups)
-    labels = report.partitions(groups)[("rc_td3", "dmc")]
+    labels = grouping.partitions(groups)[("rc_td3", "dmc")]
     names = sorted((labels.variant(g), labels.context(g)) for g in groups)
     assert names == [
         ("RC-TD3", "env_kwargs.base_terms=gpv, future_flag=–, total_timesteps=200000"),
@@ -144,7 +152,7 @@ def test_grouping_keeps_static_switch_steps_budgets_and_env_kwargs_apart(tmp_pat
         ("TD3", "env_kwargs.base_terms=–, future_flag=–, total_timesteps=100000"),
         ("TD3", "env_kwargs.base_terms=–, future_flag=–, total_timesteps=200000"),
     ]
-    table = report.all_configs_table(groups)
+    table = tables.all_configs_table(groups)
     assert table.count("RC-TD3 static") == 3
 
 
@@ -153,9 +161,9 @@ def test_grouping_ignores_per_run_flags_and_pairs_baselines_with_rc(tmp_path):
     write_run(tmp_path, "b", seed=2, device="cuda", checkpoint_every=0, code_version="0.1.0+gab")
     write_run(tmp_path, "c", seed=1, curriculum="off", switch_threshold=None, switch_patience=3)
     write_run(tmp_path, "d", seed=3, w_c=None)  # null w_c: the spec's (1.0)
-    groups = report.group_runs(report.load_runs(tmp_path))
+    groups = grouping.group_runs(grouping.load_runs(tmp_path))
     assert sorted(len(g.runs) for g in groups) == [1, 3]
-    (comp,) = report.comparisons(groups)
+    (comp,) = grouping.comparisons(groups)
     assert comp.row == "finger-spin" and comp.w_c == 1.0
     assert comp.baseline is not None and comp.rc is not None and len(comp.rc.runs) == 3
 
@@ -164,7 +172,7 @@ def test_a_seed_twice_in_one_configuration_is_an_error(tmp_path, capsys):
     write_run(tmp_path, "runs/a", seed=1)
     write_run(tmp_path, "runs/copy_of_a", seed=1)
     with pytest.raises(ValueError, match="seed.s. 1 more than once"):
-        report.group_runs(report.load_runs(tmp_path / "runs"))
+        grouping.group_runs(grouping.load_runs(tmp_path / "runs"))
     with pytest.raises(SystemExit, match="more than once"):
         report.main(report.ReportArgs(runs=str(tmp_path / "runs"), out=str(tmp_path / "o")))
 
@@ -174,7 +182,7 @@ def test_normalisation_uses_a_shorter_max_episode_steps(tmp_path):
     write_run(tmp_path, "short", late={"task": 500.0, "action": 0.0},
               env_kwargs={"max_episode_steps": 500})  # fmt: skip
     full, short = sorted(
-        report.group_runs(report.load_runs(tmp_path)), key=lambda g: len(g.settings)
+        grouping.group_runs(grouping.load_runs(tmp_path)), key=lambda g: len(g.settings)
     )
     (run_full,), (run_short,) = full.runs, short.runs
     assert full.normalised()(run_full) == pytest.approx((500 + 1000) / 2000)
@@ -185,8 +193,8 @@ def test_dm_table_values_marks_and_paper_columns(tmp_path):
     dmc_pair(tmp_path, "finger-spin", 1.0, base=[-80, -82, -78, -80], rc=[560, 570, 550, 560])
     dmc_pair(tmp_path, "walker-walk", 1.0, base=[400, 500, 300, 400], rc=[450, 350, 550, 450])
     dmc_pair(tmp_path, "walker-walk", 0.5, base=[100, 100, 100], rc=[50, 50, 50, 50])
-    table = report.dm_table(report.group_runs(report.load_runs(tmp_path)), "rc_td3")
-    assert report.dm_table([], "rc_sac") is None
+    table = tables.dm_table(grouping.group_runs(grouping.load_runs(tmp_path)), "rc_td3")
+    assert tables.dm_table([], "rc_sac") is None
     header = row_of(table, "task")
     assert header == [
         "task", "TD3 w_c=0.5", "RC-TD3 w_c=0.5", "paper TD3 w_c=0.5", "paper RC-TD3 w_c=0.5",
@@ -204,22 +212,22 @@ def test_dm_table_values_marks_and_paper_columns(tmp_path):
 
 
 def test_marks_follow_the_paper_rule():
-    s = report.Stat
-    assert report.marks(s(10, 1, 4), s(20, 1, 4)) == ("", "b")
-    assert report.marks(s(10, 6, 4), s(20, 5, 4)) == ("", "u")
-    assert report.marks(s(20, 1, 1), s(10, 1, 4)) == ("u", "")  # one seed: never bold
-    assert report.marks(s(5, 1, 4), s(5, 2, 4)) == ("", "")
-    assert report.marks(None, s(5, 2, 4)) == ("", "")
-    assert report.num(-0.4) == "0" and report.num(-1.25, 1) == "-1.2"
+    s = grouping.Stat
+    assert tables.marks(s(10, 1, 4), s(20, 1, 4)) == ("", "b")
+    assert tables.marks(s(10, 6, 4), s(20, 5, 4)) == ("", "u")
+    assert tables.marks(s(20, 1, 1), s(10, 1, 4)) == ("u", "")  # one seed: never bold
+    assert tables.marks(s(5, 1, 4), s(5, 2, 4)) == ("", "")
+    assert tables.marks(None, s(5, 2, 4)) == ("", "")
+    assert tables.num(-0.4) == "0" and tables.num(-1.25, 1) == "-1.2"
 
 
 def test_window_table_uses_summary_and_curves_use_metrics(tmp_path):
     # early episodes (before T - 50k) return 0, late ones 300: the window decides the value
     d = write_run(tmp_path, "r", late={"task": 400.0, "action": -100.0}, gz=True)
-    run = report.load_runs(tmp_path)[0]
+    run = grouping.load_runs(tmp_path)[0]
     assert run.summary["return_report_last"] == 300.0 and run.summary["episodes_in_window"] == 5
     assert not (d / "metrics.jsonl").exists() and len(run.metrics("episode")) == 20
-    c = figures.curve(report.group_runs([run])[0])
+    c = figures.curve(grouping.group_runs([run])[0])
     assert c is not None and c.median[-1] == pytest.approx(300.0)
     assert c.median[0] == 0.0 and c.steps[-1] == 200_000
     steps = np.array([10.0, 20.0, 30.0, 40.0])
@@ -232,22 +240,22 @@ def test_window_flag_recomputes_the_last_window_from_the_metrics(tmp_path):
     # summarised over the last 50k steps (5 late episodes of 300); over the last 20k the same
     # run has 2 episodes, all late; over the last 100k, 5 late and 5 early (0) ones
     write_run(tmp_path, "r", late={"task": 400.0, "action": -100.0}, gz=True)
-    assert report.load_runs(tmp_path)[0].summary["return_report_last"] == 300.0
-    short = report.load_runs(tmp_path, window=20_000)[0]
+    assert grouping.load_runs(tmp_path)[0].summary["return_report_last"] == 300.0
+    short = grouping.load_runs(tmp_path, window=20_000)[0]
     assert short.summary["episodes_in_window"] == 2 and short.summary["window"] == 20_000
     assert short.summary["return_report_last"] == 300.0
-    long = report.load_runs(tmp_path, window=100_000)[0]
+    long = grouping.load_runs(tmp_path, window=100_000)[0]
     assert long.summary["episodes_in_window"] == 10
     assert long.summary["return_report_last"] == 150.0 and long.summary["term/task_last"] == 200.0
     assert long.settings["summary_window"] == 100_000  # curves and table captions follow it
     assert long.summary["switch_step"] is None and long.summary["algo"] == "rc_td3"  # kept
-    tables = report.main(
+    written = report.main(
         report.ReportArgs(
             runs=str(tmp_path), out=str(tmp_path / "out"), figures=False, window=100_000
         )
     )
-    assert "the last-100k-steps means" in tables["all_configs"]
-    assert "| finger-spin | – | 150 |" in tables["td3_dm"]  # an RC run alone: 150, unmarked
+    assert "the last-100k-steps means" in written["all_configs"]
+    assert "| finger-spin | – | 150 |" in written["td3_dm"]  # an RC run alone: 150, unmarked
     with pytest.raises(SystemExit, match="--window must be a positive"):
         report.main(report.ReportArgs(runs=str(tmp_path), out=str(tmp_path / "o2"), window=0))
 
@@ -256,7 +264,7 @@ def test_curve_median_and_interquartile_band_over_seeds(tmp_path):
     for seed, value in enumerate([100.0, 200.0, 300.0, 400.0], 1):
         write_run(tmp_path, f"s{seed}", seed=seed, late={"task": value, "action": 0.0},
                   switched_at=10_000 * seed)  # fmt: skip
-    c = figures.curve(report.group_runs(report.load_runs(tmp_path))[0])
+    c = figures.curve(grouping.group_runs(grouping.load_runs(tmp_path))[0])
     assert c is not None
     assert (c.median[-1], c.q25[-1], c.q75[-1]) == (250.0, 175.0, 325.0)
     assert c.switches == (10_000, 20_000, 30_000, 40_000)
@@ -267,7 +275,7 @@ def test_seed_curve_weighs_the_terms_of_each_episode(tmp_path):
     write_run(tmp_path, "r", family="robot", env="MobileRobot", w_c=0.5,
               late={"goal": 40.0, "progress": 8.0, "velocity": -1.0, "action": -2.0,
                     "path": -3.0})  # fmt: skip
-    run = report.load_runs(tmp_path)[0]
+    run = grouping.load_runs(tmp_path)[0]
     (steps, r_b), (steps_c, r_c) = figures.seed_curves(
         run, [run.spec["base"], run.spec["constraint"]], 50_000
     )
@@ -283,7 +291,7 @@ def test_term_figures_draw_baseline_and_rc_only(tmp_path):
     for curriculum, reset in (("auto", "none"), ("off", "none"), ("auto", "weights")):
         write_run(tmp_path, f"{curriculum}_{reset}", curriculum=curriculum, reset=reset,
                   switched_at=100_000 if curriculum == "auto" else None)  # fmt: skip
-    groups = report.group_runs(report.load_runs(tmp_path))
+    groups = grouping.group_runs(grouping.load_runs(tmp_path))
     paths = figures.term_figures(groups, tmp_path / "figs")
     assert [p.name for p in paths] == ["terms_rc_td3_finger-spin.png"]
     assert paths[0].read_bytes()[:4] == b"\x89PNG"
@@ -294,7 +302,7 @@ def test_fit_loss_curve_leaves_out_the_warm_up(tmp_path):
     warm_up = [{"kind": "iteration", "step": s, "phase": 0, "fit_loss": None} for s in (1000, 2000)]
     lines = (d / "metrics.jsonl").read_text()
     (d / "metrics.jsonl").write_text("".join(json.dumps(r) + "\n" for r in warm_up) + lines)
-    steps, values = figures.fit_loss_curve(report.load_runs(tmp_path)[0])
+    steps, values = figures.fit_loss_curve(grouping.load_runs(tmp_path)[0])
     assert steps.tolist() == [10_000, 20_000, 30_000, 40_000, 50_000]
     assert values.tolist() == [-1.0] * 5
 
@@ -309,7 +317,7 @@ def test_switch_figures_draw_the_auto_switch_groups_only(tmp_path):
         write_run(tmp_path, f"{curriculum}_{reset}", curriculum=curriculum, reset=reset,
                   static_step=step, switched_at=50_000 if curriculum != "off" else None)  # fmt: skip
     write_run(tmp_path, "other_task_off", env="walker-run", curriculum="off")
-    groups = report.group_runs(report.load_runs(tmp_path))
+    groups = grouping.group_runs(grouping.load_runs(tmp_path))
     paths = figures.switch_figures(groups, tmp_path / "figs")
     assert [p.name for p in paths] == ["switch_rc_td3_finger-spin.png"]
     assert paths[0].read_bytes()[:4] == b"\x89PNG"
@@ -320,7 +328,7 @@ def test_family_lines_keep_the_tasks_of_a_family_apart(tmp_path):
         for curriculum in ("auto", "off"):
             write_run(tmp_path, f"{env}_{curriculum}", env=env, family="highway",
                       curriculum=curriculum)  # fmt: skip
-    lines = figures.family_lines(report.group_runs(report.load_runs(tmp_path)), "highway")
+    lines = figures.family_lines(grouping.group_runs(grouping.load_runs(tmp_path)), "highway")
     assert sorted(name for _, _, name in lines) == [
         "RC-TD3 (highway)", "RC-TD3 (racetrack)", "TD3 (highway)", "TD3 (racetrack)",
     ]  # fmt: skip
@@ -330,7 +338,7 @@ def test_family_lines_keep_the_tasks_of_a_family_apart(tmp_path):
 def test_groups_order_their_runs_by_seed_numerically(tmp_path):
     for seed in (10, 2, 1):
         write_run(tmp_path, f"s{seed}", seed=seed)
-    (group,) = report.group_runs(report.load_runs(tmp_path))
+    (group,) = grouping.group_runs(grouping.load_runs(tmp_path))
     assert [r.seed for r in group.runs] == [1, 2, 10]
 
 
@@ -338,7 +346,7 @@ def test_runs_table_has_a_row_per_seed(tmp_path):
     write_run(tmp_path, "rc1", seed=1, switched_at=100_000, late={"task": 500.0, "action": -120.0})
     write_run(tmp_path, "rc2", seed=2, late={"task": 300.0, "action": -50.0})
     write_run(tmp_path, "td3", seed=1, curriculum="off", late={"task": 0.0, "action": -80.0})
-    text = report.runs_table(report.group_runs(report.load_runs(tmp_path)))
+    text = tables.runs_table(grouping.group_runs(grouping.load_runs(tmp_path)))
     rows = [line for line in text.splitlines() if line.startswith("| rc_td3")]
     assert rows == [
         "| rc_td3 | finger-spin | – | 1 | TD3 | 1 | -80.0 | 0.0 | -80.0 | – |",
@@ -349,7 +357,7 @@ def test_runs_table_has_a_row_per_seed(tmp_path):
     write_run(tmp_path / "robot", "r", env="MobileRobot", family="robot", w_c=0.5, success=True,
               late={"goal": 10.0, "progress": 4.0, "velocity": -1.0, "action": -1.0,
                     "path": -2.0})  # fmt: skip
-    text = report.runs_table(report.group_runs(report.load_runs(tmp_path / "robot")))
+    text = tables.runs_table(grouping.group_runs(grouping.load_runs(tmp_path / "robot")))
     assert "| success rate |" in text
     assert "| 0.5 | RC-TD3 | 1 | 10.6 | 11.0 | -4.0 | 1.000 | – |"  # report w_c 0.1 in text
 
@@ -363,14 +371,14 @@ def test_switch_table_marks_seeds_that_switched(tmp_path):
     for env, steps in cases.items():
         for seed, step in enumerate(steps, 1):
             write_run(tmp_path, f"{env}{seed}", env=env, seed=seed, switched_at=step)
-    table = report.switch_table(report.group_runs(report.load_runs(tmp_path)))
+    table = tables.switch_table(grouping.group_runs(grouping.load_runs(tmp_path)))
     assert row_of(table, "task") == ["task", "w_c=1", "paper w_c=1"]
     assert row_of(table, "finger-spin")[1:] == ["130 ± 26", "303 ± 95"]
     assert row_of(table, "walker-run")[1:] == ["250 ± 50 *", "290 ± 48"]
     assert row_of(table, "walker-stand")[1:] == ["122 ± 0 †", "122 ± 11"]
     assert row_of(table, "fish-swim")[1:] == ["10 (1/3)", "265 ± 75 *"]
     assert row_of(table, "cheetah-run")[1:] == ["never (0/4)", "293 ± 33 *"]
-    assert report.switch_mark(2, 4) == " †" and report.switch_mark(4, 4) == ""
+    assert tables.switch_mark(2, 4) == " †" and tables.switch_mark(4, 4) == ""
 
 
 def test_normalisation_bounds_from_the_spec():
@@ -412,13 +420,13 @@ def test_report_normalises_old_and_new_records_alike(tmp_path, record):
         config = json.loads((d / "config.json").read_text())
         config["reward_spec"] = {k: DMC_SPEC[k] for k in OLD_KEYS}
         (d / "config.json").write_text(json.dumps(config))
-    (group,) = report.group_runs(report.load_runs(tmp_path))
+    (group,) = grouping.group_runs(grouping.load_runs(tmp_path))
     assert group.normalised()(group.runs[0]) == pytest.approx((400 + 1000) / 2000)
     # a record that declares no bounds has no normalised value, whatever the env declares now
     config = json.loads((d / "config.json").read_text())
     config["reward_spec"] = {**DMC_SPEC, "bounds": {}}
     (d / "config.json").write_text(json.dumps(config))
-    assert report.group_runs(report.load_runs(tmp_path))[0].normalised() is None
+    assert grouping.group_runs(grouping.load_runs(tmp_path))[0].normalised() is None
 
 
 def test_normalisation_ranges_follow_the_envs():
@@ -436,7 +444,7 @@ def test_family_table_derives_r_b_and_r_c_from_the_terms(tmp_path):
                   late=late, success=seed == 1, switched_at=150_000, total=300_000)  # fmt: skip
         write_run(tmp_path, f"off{seed}", env="MobileRobot", family="robot", w_c=0.5, seed=seed,
                   late=late, success=False, curriculum="off", total=300_000)  # fmt: skip
-    table = report.family_table(report.group_runs(report.load_runs(tmp_path)), "robot")
+    table = tables.family_table(grouping.group_runs(grouping.load_runs(tmp_path)), "robot")
     assert "r_b = the base group alone (goal + 0.25 progress)" in table
     assert "r_c = the constraint terms (velocity + action + path, before w_c)" in table
     # report return = 50 + 0.25 * 40 + 0.1 * (100 - 20 + 10) = 69; r_b = 60; r_c = 90
@@ -501,18 +509,20 @@ def test_aggregate_iqm_and_probability_of_improvement(tmp_path):
 
     rng = np.random.default_rng(0)
     base, rc = rng.uniform(0.2, 0.4, (4, 6)), rng.uniform(0.5, 0.7, (4, 6))
-    agg = scores.aggregate(base, rc, reps=200, seed=3)
+    agg = aggregate.aggregate(base, rc, reps=200, seed=3)
     assert agg.improvement[0] > 0.9 and agg.improvement[1] > 0.9
     assert agg.iqm_baseline[1] <= agg.iqm_baseline[0] <= agg.iqm_baseline[2] < agg.iqm_rc[1]
-    assert agg == scores.aggregate(base, rc, reps=200, seed=3)
+    assert agg == aggregate.aggregate(base, rc, reps=200, seed=3)
     ties = rng.integers(0, 3, (4, 6)).astype(float), rng.integers(0, 3, (3, 6)).astype(float)
-    assert scores.probability_of_improvement(*ties) == pytest.approx(
+    assert aggregate.probability_of_improvement(*ties) == pytest.approx(
         metrics.probability_of_improvement(*ties)
     )
     runs = tmp_path / "runs"
     for i, env in enumerate(["finger-spin", "walker-run", "cheetah-run"]):
         dmc_pair(runs, env, 1.0, base=[-100 + i, -90, -95], rc=[400, 410 + i, 420], total=60_000)
-    table = report.aggregate_table(report.group_runs(report.load_runs(runs)), reps=100, seed=0)
+    table = aggregate.aggregate_table(
+        grouping.group_runs(grouping.load_runs(runs)), reps=100, seed=0
+    )
     row = row_of(table, "dmc")
     assert row[1:6] == ["RC-TD3 vs TD3", "–", "1", "3", "3 / 3"]
     assert row[8] == "1.000 [1.000, 1.000]"
@@ -521,7 +531,9 @@ def test_aggregate_iqm_and_probability_of_improvement(tmp_path):
     # one seed a side: no interval to bootstrap, so no row (and no table without other rows)
     single = tmp_path / "single"
     dmc_pair(single, "finger-spin", 1.0, base=[-100], rc=[400], total=60_000)
-    assert report.aggregate_table(report.group_runs(report.load_runs(single)), 100, 0) is None
+    assert (
+        aggregate.aggregate_table(grouping.group_runs(grouping.load_runs(single)), 100, 0) is None
+    )
 
 
 def test_report_works_without_rliable(tmp_path, monkeypatch, capsys):
@@ -589,7 +601,7 @@ def test_paper_returns_match_the_latex(tex, label, algo, w_cs):
             assert data[w] == ((base[0], base[1]), (rc[0], rc[1])), (task, w)
             # the marking rule reproduces the paper's marks, except on its one rounded tie
             if base[0] != rc[0]:
-                got = report.marks(*(report.Stat(m, s, 4) for m, s, _, _ in (base, rc)))
+                got = tables.marks(*(grouping.Stat(m, s, 4) for m, s, _, _ in (base, rc)))
                 latex = tuple({"underline": "u", "textbf": "b"}.get(c[2], "") for c in (base, rc))
                 assert got == latex, (task, w)
 
@@ -611,7 +623,7 @@ def test_family_caption_names_each_tasks_terms_where_the_specs_differ(tmp_path):
     d = write_run(tmp_path, "b", env="OtherRobot", family="robot", late=late, total=300_000)
     config = json.loads((d / "config.json").read_text())
     (d / "config.json").write_text(json.dumps({**config, "reward_spec": other}))
-    table = report.family_table(report.group_runs(report.load_runs(tmp_path)), "robot")
+    table = tables.family_table(grouping.group_runs(grouping.load_runs(tmp_path)), "robot")
     assert (
         "r_b = the base group alone (MobileRobot: goal + 0.25 progress; OtherRobot: goal)" in table
     )
@@ -629,9 +641,9 @@ def test_transitions_rules_and_base_only_runs_get_their_own_groups_and_labels(tm
               switch_threshold=None, switch_fraction=0.05, switch_margin=50.0,
               base_value_range=[0.0, 1000.0])  # fmt: skip
     write_run(tmp_path, "base", curriculum="static", static_step=10**9)
-    groups = report.group_runs(report.load_runs(tmp_path))
+    groups = grouping.group_runs(grouping.load_runs(tmp_path))
     assert sorted(len(g.runs) for g in groups) == [1, 1, 1, 2]  # old + paper: one configuration
-    labels = report.partitions(groups)[("rc_td3", "dmc")]
+    labels = grouping.partitions(groups)[("rc_td3", "dmc")]
     assert sorted(labels.variant(g) for g in groups) == [
         "RC-TD3 (switch_rule=paper, switch_threshold=-50.0)",
         "RC-TD3 (switch_rule=scale-free, switch_fraction=0.05)",
@@ -641,14 +653,14 @@ def test_transitions_rules_and_base_only_runs_get_their_own_groups_and_labels(tm
 
 
 def test_switch_cells_keep_steps_that_are_not_whole_thousands():
-    assert report.switch_cell([2250.0], 1) == "2.2"  # all_configs shows 2.2 too, not "2"
-    assert report.switch_cell([48_000.0, 44_000.0], 2) == "46 ± 3"
+    assert tables.switch_cell([2250.0], 1) == "2.2"  # all_configs shows 2.2 too, not "2"
+    assert tables.switch_cell([48_000.0, 44_000.0], 2) == "46 ± 3"
 
 
 def test_figure_titles_wrap_to_the_figure_width():
     from matplotlib.figure import Figure
 
-    from rc_agents import figures
+    from rc_agents.experiments import figures
 
     fig = Figure(figsize=(4.6, 3.2))
     long = "rc_td3 MobileRobot (env_kwargs.base_terms=gpv, total_timesteps=300000): the fit loss"

@@ -542,7 +542,7 @@ def test_ramp_moves_the_buffers_weights_at_every_check_after_the_switch():
 
 
 def test_run_dir_writes_the_agents_run_folder_that_the_report_reads(tmp_path):
-    from rc_agents import report
+    from rc_agents.experiments import grouping
 
     run_dir = tmp_path / "sb3_run"
     model, callback = rc_td3(
@@ -564,10 +564,10 @@ def test_run_dir_writes_the_agents_run_folder_that_the_report_reads(tmp_path):
     assert read_metrics(run_dir, "iteration")[-1]["step"] == 500
     with pytest.raises(ValueError, match="already holds a run"):
         model.learn(100, callback=callback)
-    run = report.load_run(run_dir)
-    groups = report.group_runs([run])
+    run = grouping.load_run(run_dir)
+    groups = grouping.group_runs([run])
     assert (
-        report.partitions(groups)[("sb3_td3", "robot")]
+        grouping.partitions(groups)[("sb3_td3", "robot")]
         .variant(groups[0])
         .startswith("SB3 RC-TD3 static")
     )

@@ -16,13 +16,13 @@ from typing import NamedTuple
 
 import pytest
 
-from rc_agents import engines, sweep
+from rc_agents.experiments import engines, grid, sweep
 
 # A tiny run: under ten seconds of cartpole on a loaded CPU (as tests/agents/test_cli.py).
 TINY = "--steps-per-iter 250 --learning-starts 500 --batch-size 32 --eval-every 0"
 
 
-def tiny_grid(tmp_path: Path, **changes) -> sweep.SweepArgs:
+def tiny_grid(tmp_path: Path, **changes) -> grid.SweepArgs:
     fields = {
         "curricula": ["off"],
         "seeds": [1, 2],
@@ -31,11 +31,11 @@ def tiny_grid(tmp_path: Path, **changes) -> sweep.SweepArgs:
         "extra": TINY,
         **changes,
     }
-    return sweep.SweepArgs(**fields)
+    return grid.SweepArgs(**fields)
 
 
-def finished(args: sweep.SweepArgs) -> list[bool]:
-    return [(Path(args.runs_dir) / n / "summary.json").exists() for n, _ in sweep.commands(args)]
+def finished(args: grid.SweepArgs) -> list[bool]:
+    return [(Path(args.runs_dir) / n / "summary.json").exists() for n, _ in grid.commands(args)]
 
 
 class WorkerDied(Exception):
@@ -107,7 +107,7 @@ def test_ray_backend_retries_a_lost_task_which_resumes(monkeypatch, tmp_path, ca
         (run_dir / "checkpoint.pt").write_bytes(b"")
         raise WorkerDied
 
-    monkeypatch.setattr(sweep.subprocess, "run", fake_run)
+    monkeypatch.setattr(grid.subprocess, "run", fake_run)
     assert sweep.main(args) == 1  # seed 2's resumed run fails
     assert seen.options == {"num_cpus": 2, "max_retries": 3}
     assert seen.init == {"address": "auto"} and seen.shutdown
@@ -125,20 +125,20 @@ def test_ray_backend_counts_tasks_out_of_retries(monkeypatch, tmp_path):
     def die(argv, **kwargs):
         raise WorkerDied
 
-    monkeypatch.setattr(sweep.subprocess, "run", die)
+    monkeypatch.setattr(grid.subprocess, "run", die)
     assert sweep.main(tiny_grid(tmp_path, backend="ray", max_retries=1)) == 2
 
 
 def test_submitit_job_requeues_itself_and_raises_on_a_failed_run(monkeypatch, tmp_path):
     submitit = pytest.importorskip("submitit")
     args = tiny_grid(tmp_path)
-    point = sweep.points(args)[0]
+    point = grid.points(args)[0]
     job = engines.PointJob()
     again = job.checkpoint(point, args)
     assert isinstance(again, submitit.helpers.DelayedSubmission)
     assert (again.function, again.args) == (job, (point, args))
     monkeypatch.setattr(
-        sweep.subprocess, "run", lambda argv, **kw: subprocess.CompletedProcess(argv, 1)
+        grid.subprocess, "run", lambda argv, **kw: subprocess.CompletedProcess(argv, 1)
     )
     with pytest.raises(RuntimeError, match=r"__s1 failed: see .*__s1\.log"):
         job(point, args)
@@ -185,7 +185,7 @@ def tries(log: Path) -> list[str]:
 
 
 class Started(NamedTuple):
-    args: sweep.SweepArgs
+    args: grid.SweepArgs
     name: str
     thread: threading.Thread
     result: list
@@ -197,7 +197,7 @@ def start_point(tmp_path: Path, **changes) -> Started:
     once it has a checkpoint, with the pid of its training process."""
     args = tiny_grid(tmp_path, seeds=[1], total_timesteps=3000, **changes)
     args.extra += " --checkpoint-every 1"
-    name, _ = sweep.command(sweep.points(args)[0], args)
+    name, _ = grid.command(grid.points(args)[0], args)
     result: list = []
     thread = threading.Thread(target=lambda: result.append(sweep.main(args)), daemon=True)
     thread.start()

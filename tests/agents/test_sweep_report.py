@@ -14,18 +14,18 @@ from pathlib import Path
 import pytest
 import tyro
 
-from rc_agents import sweep
+from rc_agents.experiments import grid, sweep
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_sweep_grid_names_and_flags(capsys, tmp_path):
-    args = sweep.SweepArgs(
+    args = grid.SweepArgs(
         algos=["rc_td3", "rc_sac"], envs=["rc_envs/finger-spin-v0"], w_c=[0.5, 1.0], seeds=[1, 2],
         curricula=["auto", "static", "off"], resets=["none", "weights"], total_timesteps=24_000,
         runs_dir=str(tmp_path), extra="--torch-threads 2", dry_run=True,
     )  # fmt: skip
-    cmds = sweep.commands(args)
+    cmds = grid.commands(args)
     # per algo, w_c, seed: auto x 2 resets + static x 3 steps x 2 resets + off x 1 = 9
     assert len(cmds) == 2 * 2 * 2 * 9
     names = [n for n, _ in cmds]
@@ -41,11 +41,11 @@ def test_sweep_grid_names_and_flags(capsys, tmp_path):
 
 
 def test_sweep_grids_transitions_and_names_the_ramp():
-    args = sweep.SweepArgs(
+    args = grid.SweepArgs(
         envs=["rc_envs/MobileRobot-v0"], seeds=[1], curricula=["auto", "off"],
         transitions=["hard", "ramp"], ramp_steps=50_000, total_timesteps=300_000,
     )  # fmt: skip
-    cmds = dict(sweep.commands(args))
+    cmds = dict(grid.commands(args))
     assert sorted(cmds) == [
         "rc_td3__rc_envs_MobileRobot-v0__auto-ramp50000__none__wc1__s1",
         "rc_td3__rc_envs_MobileRobot-v0__auto__none__wc1__s1",  # hard: the names of before
@@ -55,14 +55,14 @@ def test_sweep_grids_transitions_and_names_the_ramp():
     assert ramp[ramp.index("--transition") + 1 :][:3] == ["ramp", "--ramp-steps", "50000"]
     assert "--transition" not in cmds["rc_td3__rc_envs_MobileRobot-v0__auto__none__wc1__s1"]
     with pytest.raises(SystemExit, match="transitions"):
-        sweep.check(sweep.SweepArgs(transitions=["soft"]))
+        grid.check(grid.SweepArgs(transitions=["soft"]))
     with pytest.raises(SystemExit, match="--ramp-steps"):
-        sweep.check(sweep.SweepArgs(ramp_steps=-1))
+        grid.check(grid.SweepArgs(ramp_steps=-1))
 
 
 def test_sweep_skips_finished_runs_and_resumes_interrupted_ones(capsys, tmp_path):
-    args = sweep.SweepArgs(seeds=[1, 2, 3], curricula=["off"], runs_dir=str(tmp_path), dry_run=True)
-    names = [n for n, _ in sweep.commands(args)]
+    args = grid.SweepArgs(seeds=[1, 2, 3], curricula=["off"], runs_dir=str(tmp_path), dry_run=True)
+    names = [n for n, _ in grid.commands(args)]
     (tmp_path / names[0]).mkdir()
     (tmp_path / names[0] / "summary.json").write_text("{}")
     (tmp_path / names[1]).mkdir()
@@ -76,27 +76,27 @@ def test_sweep_skips_finished_runs_and_resumes_interrupted_ones(capsys, tmp_path
 
 def test_sweep_rejects_unknown_values():
     with pytest.raises(SystemExit, match="curricula"):
-        sweep.check(sweep.SweepArgs(curricula=["sometimes"]))
+        grid.check(grid.SweepArgs(curricula=["sometimes"]))
 
 
 def test_sweep_list_prints_index_name_and_command_of_every_point(capsys, tmp_path):
-    args = sweep.SweepArgs(
+    args = grid.SweepArgs(
         seeds=[1, 2], curricula=["auto", "off"], runs_dir=str(tmp_path), list_grid=True
     )
     assert sweep.main(args) == 0
     lines = capsys.readouterr().out.splitlines()
     assert [line.split("\t")[:2] for line in lines] == [
-        [str(i), name] for i, (name, _) in enumerate(sweep.commands(args))
+        [str(i), name] for i, (name, _) in enumerate(grid.commands(args))
     ]
     assert [shlex.split(line.split("\t")[2]) for line in lines] == [
-        a for _, a in sweep.commands(args)
+        a for _, a in grid.commands(args)
     ]
     assert not any(tmp_path.iterdir())
 
 
 def test_sweep_index_runs_one_point_with_skip_and_resume(capsys, tmp_path):
-    args = sweep.SweepArgs(seeds=[1, 2, 3], curricula=["off"], runs_dir=str(tmp_path), dry_run=True)
-    names = [n for n, _ in sweep.commands(args)]
+    args = grid.SweepArgs(seeds=[1, 2, 3], curricula=["off"], runs_dir=str(tmp_path), dry_run=True)
+    names = [n for n, _ in grid.commands(args)]
     sweep.main(dataclasses.replace(args, index=1))
     (out,) = capsys.readouterr().out.splitlines()
     assert f"--run-name {names[1]}" in out
@@ -110,20 +110,20 @@ def test_sweep_index_runs_one_point_with_skip_and_resume(capsys, tmp_path):
 
 
 def test_run_point_derives_the_command_when_it_starts(monkeypatch, tmp_path):
-    args = sweep.SweepArgs(seeds=[1], curricula=["off"], runs_dir=str(tmp_path / "runs"))
-    (point,) = sweep.points(args)
-    name, _ = sweep.command(point, args)
+    args = grid.SweepArgs(seeds=[1], curricula=["off"], runs_dir=str(tmp_path / "runs"))
+    (point,) = grid.points(args)
+    name, _ = grid.command(point, args)
     calls = []
 
     def fake_run(argv, **kwargs):
         calls.append(argv)
         return subprocess.CompletedProcess(argv, 0 if len(calls) > 1 else 1)
 
-    monkeypatch.setattr(sweep.subprocess, "run", fake_run)
-    assert not sweep.run_point(point, args, echo=lambda _: None)
+    monkeypatch.setattr(grid.subprocess, "run", fake_run)
+    assert not grid.run_point(point, args, echo=lambda _: None)
     (tmp_path / "runs" / name).mkdir()
     (tmp_path / "runs" / name / "checkpoint.pt").write_bytes(b"")  # the first try checkpointed
-    assert sweep.run_point(point, args, echo=lambda _: None)
+    assert grid.run_point(point, args, echo=lambda _: None)
     assert "--resume" not in calls[0]
     assert calls[1][3:] == ["--resume", str(tmp_path / "runs" / name), "--no-progress"]
     log = (tmp_path / "runs" / f"{name}.log").read_text().splitlines()
@@ -146,9 +146,9 @@ def test_run_point_derives_the_command_when_it_starts(monkeypatch, tmp_path):
     ],
 )
 def test_sweep_rejects_bad_flags_before_anything_starts(changes, message):
-    args = dataclasses.replace(sweep.SweepArgs(seeds=[1, 2], curricula=["auto", "off"]), **changes)
+    args = dataclasses.replace(grid.SweepArgs(seeds=[1, 2], curricula=["auto", "off"]), **changes)
     with pytest.raises(SystemExit, match=re.escape(message)):
-        sweep.check(args)
+        grid.check(args)
 
 
 @pytest.mark.parametrize("backend, extra", [("ray", "ray"), ("submitit", "slurm")])
@@ -158,7 +158,7 @@ def test_sweep_names_the_extra_of_a_missing_engine(monkeypatch, backend, extra):
         importlib.util, "find_spec", lambda name: None if name == backend else find_spec(name)
     )
     with pytest.raises(SystemExit) as e:
-        sweep.check(sweep.SweepArgs(backend=backend))
+        grid.check(grid.SweepArgs(backend=backend))
     assert str(e.value) == (
         f"error: --backend {backend} needs the {backend!r} package: "
         f"pip install 'reward-curriculum[{extra}]'"
@@ -167,22 +167,22 @@ def test_sweep_names_the_extra_of_a_missing_engine(monkeypatch, backend, extra):
 
 def test_sbatch_example_array_covers_its_grid():
     text = (ROOT / "docs" / "examples" / "sweep.sbatch").read_text()
-    (grid,) = re.findall(r"^GRID=\((.*)\)$", text, flags=re.M)
+    (grid_flags,) = re.findall(r"^GRID=\((.*)\)$", text, flags=re.M)
     (first, last) = re.search(r"^#SBATCH --array=(\d+)-(\d+)$", text, flags=re.M).groups()
-    args = tyro.cli(sweep.SweepArgs, args=shlex.split(grid))
-    sweep.check(args)
-    assert (int(first), int(last)) == (0, len(sweep.points(args)) - 1)
-    assert 'srun python -m rc_agents.sweep "${GRID[@]}" --runs-dir' in text
+    args = tyro.cli(grid.SweepArgs, args=shlex.split(grid_flags))
+    grid.check(args)
+    assert (int(first), int(last)) == (0, len(grid.points(args)) - 1)
+    assert 'srun python -m rc_agents.experiments.sweep "${GRID[@]}" --runs-dir' in text
     assert '--index "$SLURM_ARRAY_TASK_ID"' in text
 
 
 def test_run_point_leaves_a_point_that_another_process_runs(monkeypatch, tmp_path):
-    args = sweep.SweepArgs(seeds=[1], curricula=["off"], runs_dir=str(tmp_path))
-    (point,) = sweep.points(args)
-    name, _ = sweep.command(point, args)
-    monkeypatch.setattr(sweep.subprocess, "run", lambda *a, **kw: pytest.fail("ran twice"))
+    args = grid.SweepArgs(seeds=[1], curricula=["off"], runs_dir=str(tmp_path))
+    (point,) = grid.points(args)
+    name, _ = grid.command(point, args)
+    monkeypatch.setattr(grid.subprocess, "run", lambda *a, **kw: pytest.fail("ran twice"))
     echoed = []
     with open(tmp_path / f"{name}.log", "a") as held:  # as a running run holds its log
         fcntl.flock(held, fcntl.LOCK_EX)
-        assert not sweep.run_point(point, args, echo=echoed.append)
+        assert not grid.run_point(point, args, echo=echoed.append)
     assert echoed == [f"busy     {name}: another process runs it"]

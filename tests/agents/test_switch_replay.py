@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from rc_agents import switch_replay
+from rc_agents.experiments import switch_replay
 from rc_envs import RewardSpec
 
 SPEC = RewardSpec(

@@ -1,6 +1,6 @@
 """The sweep's engines beyond this machine's pool: a Slurm job array through submitit, Ray tasks.
 
-Both run ``rc_agents.sweep.run_point`` on the worker, which derives the point's command there and
+Both run ``rc_agents.experiments.grid.run_point`` on the worker, which derives the point's command there and
 then: a finished point is skipped and one with a ``checkpoint.pt`` resumes, so a requeued job or a
 retried task continues its run. ``runs_dir`` must be on a filesystem every worker shares. The
 engines are imported only here, when their backend runs (extras ``slurm`` and ``ray``).
@@ -13,7 +13,7 @@ from typing import Any
 
 from tqdm import tqdm
 
-from rc_agents.sweep import Point, SweepArgs, command, run_point, torch_threads
+from rc_agents.experiments.grid import Point, SweepArgs, command, run_point, torch_threads
 
 
 class PointJob:

@@ -1,4 +1,4 @@
-"""Normalised returns ("0 worst, 1 best", as the paper reports them) and rliable's aggregates.
+"""Normalised returns ("0 worst, 1 best", as the paper reports them).
 
 A run's episode return at the report weight is normalised by the lowest and highest return an
 episode can have under its reward spec: each term declares its bounds (``RewardSpec.bounds``,
@@ -28,10 +28,7 @@ from __future__ import annotations
 import functools
 import json
 from collections.abc import Mapping
-from dataclasses import dataclass
 from typing import Any
-
-import numpy as np
 
 from rc_envs.spec import TermRange
 
@@ -94,61 +91,6 @@ def return_bounds(
     return (low, high) if high > low else None
 
 
-def probability_of_improvement(scores_x: np.ndarray, scores_y: np.ndarray) -> float:
-    """P(X > Y) per task (ties count half), averaged over tasks: rliable's
-    ``metrics.probability_of_improvement`` (Mann-Whitney U / (n_x n_y)) without a scipy call per
-    task, so that thousands of bootstrap replicates take a second.
-    """
-    x, y = scores_x[:, None, :], scores_y[None, :, :]
-    per_task = np.mean((x > y) + 0.5 * (x == y), axis=(0, 1))
-    return float(np.mean(per_task))
-
-
 def normalise(value: float, bounds: tuple[float, float]) -> float:
     """``value`` mapped affinely so that ``bounds`` become 0 and 1."""
     return (value - bounds[0]) / (bounds[1] - bounds[0])
-
-
-@dataclass(frozen=True)
-class Aggregate:
-    """rliable estimates over tasks: point value and 95% CI of each."""
-
-    iqm_baseline: tuple[float, float, float]
-    iqm_rc: tuple[float, float, float]
-    improvement: tuple[float, float, float]
-    """probability that RC scores higher than the baseline on a task, averaged over tasks."""
-
-
-def aggregate(baseline: np.ndarray, rc: np.ndarray, reps: int = 2000, seed: int = 0) -> Aggregate:
-    """IQM of both score matrices (runs x tasks) and P(RC > baseline), stratified bootstrap CIs.
-
-    Deterministic for a given ``seed``. Needs the ``report`` extra (rliable).
-    """
-    from rliable import library as rly
-    from rliable import metrics
-
-    def iqm(scores: np.ndarray) -> np.ndarray:
-        return np.array([metrics.aggregate_iqm(scores)])
-
-    # rliable draws its resamples from numpy's global RNG (np.random.choice), whatever
-    # random_state says: seed it for each estimate and restore it afterwards.
-    state = np.random.get_state()  # noqa: NPY002
-    try:
-        np.random.seed(seed)  # noqa: NPY002
-        points, cis = rly.get_interval_estimates({"baseline": baseline, "rc": rc}, iqm, reps=reps)
-        np.random.seed(seed)  # noqa: NPY002
-        p_point, p_ci = rly.get_interval_estimates(
-            {"rc>baseline": (rc, baseline)}, probability_of_improvement, reps=reps
-        )
-    finally:
-        np.random.set_state(state)  # noqa: NPY002
-
-    def triple(point: Any, ci: Any) -> tuple[float, float, float]:
-        ci = np.asarray(ci, dtype=np.float64).reshape(-1)
-        return float(np.asarray(point).reshape(-1)[0]), float(ci[0]), float(ci[-1])
-
-    return Aggregate(
-        iqm_baseline=triple(points["baseline"], cis["baseline"]),
-        iqm_rc=triple(points["rc"], cis["rc"]),
-        improvement=triple(p_point["rc>baseline"], p_ci["rc>baseline"]),
-    )

@@ -17,7 +17,7 @@ from typing import Any
 
 from rc_agents import rc_sac, rc_td3
 from rc_agents.curriculum import RewardCurriculum, scale_free_margin
-from rc_agents.scores import registered_bounds
+from rc_agents.experiments.scores import registered_bounds
 from rc_envs.spec import RewardSpec
 
 FRACTIONS = (0.05, 0.1, 0.2)

@@ -1,23 +1,14 @@
-"""Grids of runs: the paper's comparisons as one command per grid point, run in parallel.
-
-    python -m rc_agents.sweep --algos rc_td3 --envs rc_envs/finger-spin-v0 rc_envs/walker-run-v0 \
-        --w-c 0.5 1.0 --seeds 1 2 3 4 --curricula auto off --dry-run
-    python -m rc_agents.sweep ... --jobs 2 --extra="--checkpoint-every 10"   # flags for every run
-    python -m rc_agents.sweep --envs rc_envs/MobileRobot-v0 --env-kwargs base_terms=gp,gpv,gpa
-    python -m rc_agents.sweep ... --list          # INDEX<TAB>NAME<TAB>COMMAND, one point a line
-    python -m rc_agents.sweep ... --index 7       # point 7 alone (a Slurm array task)
-    python -m rc_agents.sweep ... --backend submitit --slurm-partition cpu   # a Slurm job array
-    python -m rc_agents.sweep ... --backend ray --address auto               # Ray tasks
+"""A grid of runs: its flags (``SweepArgs``), their checks, its points, and the one function that
+turns a point into a command line (``command``).
 
 Each point gets the deterministic name
-``<algo>__<env>__<curriculum>[-ramp<K>]__<reset>__wc<w_c>[__<key>-<value>...]__s<seed>``; a point whose run
-directory has a ``summary.json`` is skipped, one with only a ``checkpoint.pt`` is resumed, so
-re-running an interrupted sweep continues it. Every backend runs ``command()``'s command line,
-derived when the point starts, so a retried or requeued point resumes too. ``--jobs N`` runs N
-points at a time (default: cores divided by the torch threads of one run); each run's output goes
-to ``<runs_dir>/<name>.log`` and a progress bar counts finished points. The grid is ordered seed by
-seed, so the first finished points already compare every configuration. Aggregate with
-``python -m rc_agents.report``; see docs/sweeps.md for Slurm and Ray.
+``<algo>__<env>__<curriculum>[-ramp<K>]__<reset>__wc<w_c>[__<key>-<value>...]__s<seed>``. A point
+whose run directory has a ``summary.json`` is skipped, one with only a ``checkpoint.pt`` is resumed
+(``plan``). ``run_point`` runs one point to its end with the command derived when it starts, so a
+retried or requeued point resumes too: the local pool of ``rc_agents.experiments.sweep`` and the
+engines of ``rc_agents.experiments.engines`` (Slurm through submitit, Ray) all run points through
+it. The grid is ordered seed by seed, so the first finished points already compare every
+configuration.
 """
 
 from __future__ import annotations
@@ -26,19 +17,16 @@ import dataclasses
 import fcntl
 import importlib.util
 import itertools
-import os
 import shlex
 import shutil
 import subprocess
 import sys
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Literal, NamedTuple
 
 import tyro
-from tqdm import tqdm
 
 ALGOS = ("rc_td3", "rc_sac")
 CURRICULA = ("auto", "static", "off")
@@ -326,58 +314,3 @@ def run_point(point: Point, args: SweepArgs, echo: Callable[[str], object] = pri
         ok = subprocess.run(argv, stdout=log, stderr=subprocess.STDOUT).returncode == 0
     echo(f"{'finished' if ok else 'FAILED  '} {name}")
     return ok
-
-
-def default_jobs(extra: str) -> int:
-    """CPU cores divided by the torch threads one run uses (``--torch-threads`` in ``extra``)."""
-    cores = os.cpu_count() or 1
-    return max(1, cores // (torch_threads(extra) or cores))
-
-
-def main(args: SweepArgs) -> int:
-    """List, print or run the grid (or its point ``--index``); returns the number of failed runs."""
-    check(args)
-    if args.backend != "local":  # workers elsewhere start in other directories
-        args = dataclasses.replace(args, runs_dir=os.path.abspath(args.runs_dir))
-    grid = points(args)
-    if args.list_grid:
-        for i, point in enumerate(grid):
-            name, argv = command(point, args)
-            print(f"{i}\t{name}\t{shlex.join(argv)}")
-        return 0
-    if args.index is not None:
-        grid = grid[args.index : args.index + 1]
-    todo = []
-    for point in grid:
-        name, argv = plan(point, args)
-        if argv is None:
-            print(f"done     {name}")
-        else:
-            todo.append((point, argv))
-    if args.dry_run:
-        for _, argv in todo:
-            print("         " + " ".join(argv[1:]))
-        return 0
-    if not todo:
-        return 0
-    if args.backend != "local":
-        from rc_agents import engines
-
-        run = engines.run_submitit if args.backend == "submitit" else engines.run_ray
-        return run([point for point, _ in todo], args)
-    jobs = min(args.jobs or default_jobs(args.extra), len(todo))
-    bar = tqdm(total=len(todo), unit="run", desc=f"sweep ({jobs} at a time)")
-
-    def run_one(point: Point) -> bool:
-        ok = run_point(point, args, echo=bar.write)
-        bar.update()
-        return ok
-
-    with ThreadPoolExecutor(max_workers=jobs) as pool:
-        failed = sum(not ok for ok in pool.map(run_one, [point for point, _ in todo]))
-    bar.close()
-    return failed
-
-
-if __name__ == "__main__":
-    sys.exit(1 if main(tyro.cli(SweepArgs)) else 0)

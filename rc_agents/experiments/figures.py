@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from rc_agents.report import (
+from rc_agents.experiments.grouping import (
     ALGO_NAMES,
     FAMILY_METRICS,
     FAMILY_TITLES,

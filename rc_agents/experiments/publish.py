@@ -1,11 +1,11 @@
 """Copy finished runs into a results folder for committing: config, metrics and summary only.
 
-    python -m rc_agents.publish runs/ docs/results/runs/
+    python -m rc_agents.experiments.publish runs/ docs/results/runs/
 
 For every run below the source that has a ``summary.json`` (written only when a run finishes), the
 destination gets ``config.json`` (without the fields that only describe the training machine,
 ``MACHINE_KEYS``), ``summary.json`` and ``metrics.jsonl.gz`` (gzip, fixed mtime, so re-publishing an
-unchanged run rewrites identical bytes). Checkpoints, TensorBoard events and logs are never copied. A run already published with the same summary is left alone; ``rc_agents.report``
+unchanged run rewrites identical bytes). Checkpoints, TensorBoard events and logs are never copied. A run already published with the same summary is left alone; ``rc_agents.experiments.report``
 reads the gzipped metrics as they are.
 """
 

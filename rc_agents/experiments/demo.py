@@ -1,7 +1,7 @@
 """``make demo``: TD3 and RC-TD3 side by side, live, next to the committed full-budget result.
 
-    python -m rc_agents.demo                    # cartpole-swingup, 40k steps: ~3 min on 2 idle cores
-    python -m rc_agents.demo --env-id rc_envs/finger-spin-v0 --total-timesteps 60000
+    python -m rc_agents.experiments.demo    # cartpole-swingup, 40k steps: ~3 min on 2 idle cores
+    python -m rc_agents.experiments.demo --env-id rc_envs/finger-spin-v0 --total-timesteps 60000
 
 Runs the baseline (``--curriculum off``: the full reward from the start) and RC-TD3 (the automatic
 switch with the paper's Gamma and m, nothing scaled down) at the same time, one process per core, on
@@ -16,6 +16,9 @@ w_c = 1 is the lower one. What the live runs show is the start of the paper's st
 reward shrinks its actions within a few thousand steps and gives up the task (on cartpole-swingup
 its base return drops to about 0), while RC-TD3 learns the task first. The committed curves show how
 the full-budget runs go on after the switch.
+
+The demo is experiment tooling: it starts the agents as commands (``rc_agents.experiments.grid``)
+and draws with the report's code (``grouping``, ``figures``), so it lives in this wing.
 """
 
 from __future__ import annotations
@@ -31,12 +34,12 @@ import numpy as np
 from matplotlib.figure import Figure
 from tqdm import tqdm
 
-from rc_agents import sweep
-from rc_agents.figures import curve
-from rc_agents.report import group_runs, load_runs
+from rc_agents.experiments.figures import curve
+from rc_agents.experiments.grid import SweepArgs, check, commands
+from rc_agents.experiments.grouping import group_runs, load_runs
 from rc_agents.runlog import read_metrics
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 LABELS = {"off": "TD3 (full reward from the start)", "auto": "RC-TD3 (curriculum, auto switch)"}
 
 
@@ -63,16 +66,16 @@ class DemoArgs:
 
 def live_runs(demo: DemoArgs, runs_dir: Path) -> dict[str, Path]:
     """Run baseline and RC-TD3 in parallel with a progress bar over both; their run dirs."""
-    grid = sweep.SweepArgs(
+    grid = SweepArgs(
         algos=["rc_td3"], envs=[demo.env_id], w_c=[1.0], seeds=[demo.seed],
         curricula=["off", "auto"], total_timesteps=demo.total_timesteps, runs_dir=str(runs_dir),
         extra="--no-progress --eval-every 0 --summary-window 10000 "
         f"--learning-starts {min(10_000, demo.total_timesteps // 4)}",
     )  # fmt: skip
-    sweep.check(grid)
+    check(grid)
     runs_dir.mkdir(parents=True, exist_ok=True)
     procs, dirs = {}, {}
-    for name, argv in sweep.commands(grid):
+    for name, argv in commands(grid):
         mode = argv[argv.index("--curriculum") + 1]
         log = open(runs_dir / f"{name}.log", "w", encoding="utf-8")  # noqa: SIM115 (closed below)
         procs[mode] = (subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT), log)

@@ -1,0 +1,448 @@
+"""Finished runs loaded from their folders, grouped into configurations and labelled.
+
+A run directory with ``config.json`` and ``summary.json`` (``metrics.jsonl`` or ``metrics.jsonl.gz``
+for the training curves) is one ``Run``. Runs are grouped by every flag except the seed and the
+flags that cannot change results (``IGNORED_KEYS``), so runs that differ in anything else (a static
+switch step, a budget, ``env_kwargs``) are never averaged together: one ``Group`` per configuration.
+``Labels`` name the groups of an algorithm and family by the settings that tell them apart, and
+``comparisons`` pairs each baseline with its RC. The tables (``rc_agents.experiments.tables``), the
+aggregate statistics (``aggregate``) and the figures (``figures``) all read runs through this module.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections import defaultdict
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+from rc_agents.experiments import scores
+from rc_agents.runlog import read_metrics, window_summary
+
+IGNORED_KEYS = frozenset(
+    {"seed", "run_name", "runs_dir", "resume", "progress", "torch_threads", "device"}
+    | {"eval_every", "eval_episodes", "checkpoint_every", "code_version"}
+    | {"print_every", "metrics_format"}
+)
+"""config keys that cannot change the training data or are per-run by nature."""
+DERIVED_KEYS = frozenset(
+    {"algo", "reward_family", "reward_spec", "obs_dim", "action_dim"}
+    | {"switch_margin", "base_value_range"}
+)
+"""config keys that follow from the env flags (``algo`` is kept separately)."""
+CURRICULUM_KEYS = ("curriculum", "switch_step", "reset_on_switch")
+"""flags that the variant label of a group (baseline, RC, static switch, reset) describes."""
+RC_KEYS = ("switch_rule", "switch_threshold", "switch_fraction", "switch_patience")
+"""flags of the auto switch only; shown in the variant label where they vary."""
+TRANSITION_KEYS = ("transition", "ramp_steps")
+"""flags of how phase 1 begins; shown in the variant label where they vary."""
+UNUSED = {
+    "off": (*RC_KEYS, "switch_step", "reset_on_switch", *TRANSITION_KEYS),
+    "auto": ("switch_step",),
+    "static": RC_KEYS,
+}
+"""flags a curriculum mode ignores: dropped from its settings so the baseline pairs with RC."""
+ALGO_NAMES = {
+    "rc_td3": ("TD3", "RC-TD3"),
+    "rc_sac": ("SAC", "RC-SAC"),
+    "sb3_td3": ("SB3 TD3", "SB3 RC-TD3"),
+    "sb3_sac": ("SB3 SAC", "SB3 RC-SAC"),
+}
+"""algo -> (baseline name, curriculum name)."""
+MISSING = "–"
+
+
+def task_name(env_id: str) -> str:
+    """``rc_envs/finger-spin-v0`` -> ``finger-spin`` (the paper's task names)."""
+    name = env_id.rsplit("/", 1)[-1]
+    head, _, version = name.rpartition("-v")
+    return head if head and version.isdigit() else name
+
+
+@dataclass(frozen=True)
+class Run:
+    """One finished run: its directory, resolved settings and summary."""
+
+    path: Path
+    algo: str
+    family: str | None
+    seed: int | None
+    settings: dict[str, Any]
+    """config minus ``IGNORED_KEYS``, ``DERIVED_KEYS`` and the flags its curriculum ignores;
+    ``w_c`` resolved, dict values flattened to ``key.sub``."""
+    spec: dict[str, Any]
+    summary: dict[str, Any]
+
+    def metrics(self, kind: str) -> list[dict[str, Any]]:
+        """The run's metrics records of one kind; [] if it has no metrics log."""
+        try:
+            return read_metrics(self.path, kind)
+        except FileNotFoundError:
+            return []
+
+
+def _flatten(config: dict[str, Any]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in config.items():
+        if isinstance(value, dict):
+            out.update({f"{key}.{k}": v for k, v in _flatten(value).items()})
+        else:
+            out[key] = value
+    return out
+
+
+def load_run(path: Path) -> Run:
+    """The run in directory ``path`` (which has ``config.json`` and ``summary.json``)."""
+    config = json.loads((path / "config.json").read_text(encoding="utf-8"))
+    summary = json.loads((path / "summary.json").read_text(encoding="utf-8"))
+    spec = config.get("reward_spec") or {}
+    settings = {k: v for k, v in config.items() if k not in IGNORED_KEYS and k not in DERIVED_KEYS}
+    if settings.get("w_c") is None:
+        settings["w_c"] = spec.get("w_c")
+    # Runs from before the switch rules and transitions used the paper rule and a hard switch.
+    settings.setdefault("transition", "hard")
+    settings.setdefault("ramp_steps", None)
+    if settings.get("curriculum") == "auto":  # each rule's parameters: only the rule's own
+        rule = settings.setdefault("switch_rule", "paper")
+        settings.pop("switch_fraction" if rule == "paper" else "switch_threshold", None)
+    for key in UNUSED.get(settings.get("curriculum"), ()):
+        settings.pop(key, None)
+    return Run(
+        path=path,
+        algo=str(config.get("algo") or summary.get("algo")),
+        family=config.get("reward_family") or spec.get("family"),
+        seed=config.get("seed", summary.get("seed")),
+        settings=_flatten(settings),
+        spec=spec,
+        summary=summary,
+    )
+
+
+def rewindowed(run: Run, window: int) -> Run:
+    """``run`` with its summary's last-window means recomputed over its last ``window`` training
+    steps from its episode records (and ``summary_window`` in its settings), for runs shorter
+    than, or compared at another window than, the one they were summarised with."""
+    if not window > 0:
+        raise ValueError(f"the summary window must be a positive number of steps, got {window}")
+    means = window_summary(run.metrics("episode"), int(run.summary["total_steps"]), window)
+    return replace(
+        run, settings={**run.settings, "summary_window": window}, summary={**run.summary, **means}
+    )
+
+
+def load_runs(runs_dir: Path, window: int | None = None) -> list[Run]:
+    """Every finished run below ``runs_dir`` (directories with config.json and summary.json);
+    ``window``: each :func:`rewindowed` to it."""
+    paths = sorted(p.parent for p in Path(runs_dir).rglob("summary.json"))
+    runs = [load_run(p) for p in paths if (p / "config.json").exists()]
+    return runs if window is None else [rewindowed(run, window) for run in runs]
+
+
+def _key(value: Any) -> str:
+    return json.dumps(value, sort_keys=True)
+
+
+@dataclass(frozen=True)
+class Stat:
+    """Mean and sample standard deviation (0 for one value) of ``n`` values."""
+
+    mean: float
+    std: float
+    n: int
+
+    @classmethod
+    def of(cls, values: Iterable[float]) -> Stat | None:
+        """The statistic of the values, None if there are none."""
+        v = [float(x) for x in values]
+        if not v:
+            return None
+        mean = math.fsum(v) / len(v)
+        var = math.fsum((x - mean) ** 2 for x in v) / (len(v) - 1) if len(v) > 1 else 0.0
+        return cls(mean, math.sqrt(var), len(v))
+
+
+@dataclass(frozen=True)
+class Group:
+    """The runs of one configuration, one per seed, sorted by seed."""
+
+    algo: str
+    family: str | None
+    settings: dict[str, Any]
+    runs: tuple[Run, ...]
+
+    @property
+    def env_id(self) -> str:
+        return str(self.settings.get("env_id"))
+
+    @property
+    def task(self) -> str:
+        return task_name(self.env_id)
+
+    @property
+    def w_c(self) -> float:
+        return float(self.settings["w_c"])
+
+    @property
+    def curriculum(self) -> str:
+        return str(self.settings.get("curriculum"))
+
+    @property
+    def spec(self) -> dict[str, Any]:
+        return self.runs[0].spec
+
+    @property
+    def is_baseline(self) -> bool:
+        return self.curriculum == "off"
+
+    @property
+    def is_rc(self) -> bool:
+        """The paper's method: auto switch, nothing reset."""
+        return self.curriculum == "auto" and self.settings.get("reset_on_switch") == "none"
+
+    def values(self, fn: Callable[[Run], float | None]) -> list[float]:
+        """``fn`` of every run, Nones dropped."""
+        return [v for v in (fn(r) for r in self.runs) if v is not None]
+
+    def stat(self, metric: str | Callable[[Run], float | None]) -> Stat | None:
+        """Mean ± std over seeds of a summary key (or of ``fn(run)``)."""
+        fn = metric if callable(metric) else (lambda r: r.summary.get(metric))
+        return Stat.of(self.values(fn))
+
+    def switch_steps(self) -> list[float]:
+        """The switch step of every run that switched."""
+        return self.values(lambda r: r.summary.get("switch_step"))
+
+    def normalised(self) -> Callable[[Run], float | None] | None:
+        """Run -> normalised ``return_report_last`` (see ``rc_agents.experiments.scores``), None if undefined.
+
+        The episode length is the family's, or the env's ``time_limit`` kwarg, cut by a
+        ``max_episode_steps`` kwarg (``gym.make``'s truncation) where that is shorter. The term
+        bounds are the spec record's, or, in a record from before it held them, the env's
+        registered spec's."""
+        limits = (
+            self.settings.get("env_kwargs.time_limit")
+            or scores.EPISODE_STEPS.get(str(self.family)),
+            self.settings.get("env_kwargs.max_episode_steps"),
+        )
+        known = [int(x) for x in limits if x is not None]
+        if not known or not self.spec:
+            return None
+        term_bounds = scores.recorded_bounds(self.spec)
+        if term_bounds is None:
+            config = json.loads((self.runs[0].path / "config.json").read_text(encoding="utf-8"))
+            term_bounds = scores.registered_bounds(self.env_id, config.get("env_kwargs") or {})
+        bounds = scores.return_bounds(self.spec, term_bounds, min(known))
+        if bounds is None:
+            return None
+
+        def fn(run: Run) -> float | None:
+            value = run.summary.get("return_report_last")
+            return None if value is None else scores.normalise(value, bounds)
+
+        return fn
+
+
+def _seed_order(run: Run) -> tuple:
+    """Integer seeds in numeric order (2 before 10), then any other seed, then the path."""
+    numeric = isinstance(run.seed, int)
+    return (not numeric, run.seed if numeric else 0, _key(run.seed), str(run.path))
+
+
+def group_runs(runs: Iterable[Run]) -> list[Group]:
+    """Runs grouped by everything but the seed, sorted by algo, family and settings."""
+    groups: dict[tuple, list[Run]] = defaultdict(list)
+    for run in runs:
+        groups[(run.algo, run.family, _key(run.settings))].append(run)
+    out = []
+    for (algo, family, _), members in groups.items():
+        members.sort(key=_seed_order)
+        seeds = [r.seed for r in members]
+        twice = sorted({_key(s) for s in seeds if seeds.count(s) > 1})
+        if twice:
+            paths = ", ".join(str(r.path) for r in members if _key(r.seed) in twice)
+            raise ValueError(
+                f"one configuration holds seed(s) {', '.join(twice)} more than once ({paths}): "
+                "a copied or re-named run would count as another seed; remove the duplicates"
+            )
+        out.append(Group(algo, family, members[0].settings, tuple(members)))
+    return sorted(out, key=lambda g: (g.algo, str(g.family), g.env_id, _key(g.settings)))
+
+
+def show_value(value: Any) -> str:
+    return value if isinstance(value, str) else json.dumps(value, sort_keys=True)
+
+
+@dataclass
+class Labels:
+    """Labels of the groups of one (algo, family): which settings tell them apart.
+
+    ``context`` names the differing flags outside the curriculum (budget, env kwargs, ...),
+    ``variant`` the curriculum: baseline, RC, static switch, reset, and differing switch rules.
+    """
+
+    groups: list[Group]
+    varying: list[str] = field(init=False)
+
+    def __post_init__(self) -> None:
+        keys = sorted({k for g in self.groups for k in g.settings} - {"env_id", "w_c"})
+        self.varying = []
+        for key in keys:
+            users = [g for g in self.groups if key not in UNUSED.get(g.curriculum, ())]
+            if len({_key(g.settings.get(key, MISSING)) for g in users}) > 1:
+                self.varying.append(key)
+
+    def _label(self, group: Group, keys: Iterable[str]) -> str:
+        return ", ".join(
+            f"{k}={show_value(group.settings.get(k, MISSING))}"
+            for k in keys
+            if k in self.varying and k not in UNUSED.get(group.curriculum, ())
+        )
+
+    def context(self, group: Group) -> str:
+        """The differing flags outside the curriculum, e.g. ``total_timesteps=500000``."""
+        skip = set(CURRICULUM_KEYS) | set(RC_KEYS) | set(TRANSITION_KEYS)
+        return self._label(group, [k for k in self.varying if k not in skip])
+
+    def switch_rule(self, group: Group) -> str:
+        """The differing flags of the auto switch that the group's rule has, e.g.
+        ``switch_threshold=-30.0`` or ``switch_rule=scale-free, switch_fraction=0.05``."""
+        return self._label(group, [k for k in RC_KEYS if k in group.settings])
+
+    def row(self, group: Group) -> str:
+        """The task, with the context and switch rule in brackets where they differ."""
+        extra = "; ".join(x for x in (self.context(group), self.switch_rule(group)) if x)
+        return f"{group.task} ({extra})" if extra else group.task
+
+    def variant(self, group: Group) -> str:
+        """``TD3``, ``RC-TD3``, ``RC-TD3 static T/8``, ``RC-TD3, reset weights``, ..."""
+        base, rc = ALGO_NAMES.get(group.algo, (f"{group.algo} off", group.algo))
+        s = group.settings
+        if group.is_baseline:
+            return base
+        name = rc
+        step, total = s.get("switch_step"), s.get("total_timesteps")
+        if group.curriculum == "static" and _never(step, total):
+            return f"{base} on r_b"  # the switch lies beyond the budget: phase 0 throughout
+        if group.curriculum == "static":
+            name += f" static {_fraction(step, total)}"
+        elif group.curriculum != "auto":
+            name += f" {group.curriculum}"
+        if s.get("transition", "hard") == "ramp":
+            name += f", ramp {_fraction(s.get('ramp_steps'), None)}"
+        if s.get("reset_on_switch", "none") != "none":
+            name += f", reset {s['reset_on_switch']}"
+        extra = self.switch_rule(group)
+        return f"{name} ({extra})" if extra else name
+
+
+def _never(step: Any, total: Any) -> bool:
+    """Whether a static switch at ``step`` lies beyond a budget of ``total`` steps."""
+    return isinstance(step, (int, float)) and isinstance(total, (int, float)) and step > total
+
+
+def _fraction(step: Any, total: Any) -> str:
+    """``T/8`` where the step is (nearly) a whole fraction of the budget, else ``12.5k``."""
+    if isinstance(step, (int, float)) and isinstance(total, (int, float)) and step > 0:
+        ratio = total / step
+        if abs(ratio - round(ratio)) < 0.01 * ratio:
+            return f"T/{round(ratio)}"
+    return f"{step / 1000:g}k" if isinstance(step, (int, float)) else str(step)
+
+
+def variant_order(group: Group) -> tuple:
+    """Baseline, auto, static (by step); within each, no reset before resets."""
+    mode = {"off": 0, "auto": 1, "static": 2}.get(group.curriculum, 3)
+    reset = {"none": 0, "weights": 1, "buffer": 2}.get(group.settings.get("reset_on_switch"), 0)
+    return (mode, float(group.settings.get("switch_step") or 0), reset)
+
+
+def partitions(groups: Iterable[Group]) -> dict[tuple[str, str | None], Labels]:
+    """Groups per (algo, family), each with its labels."""
+    parts: dict[tuple[str, str | None], list[Group]] = defaultdict(list)
+    for g in groups:
+        parts[(g.algo, g.family)].append(g)
+    return {k: Labels(v) for k, v in sorted(parts.items(), key=lambda kv: _key(kv[0]))}
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """Baseline and RC (auto switch, no reset) of one algo, task, context and w_c."""
+
+    algo: str
+    family: str | None
+    env_id: str
+    context: str
+    rc_label: str
+    w_c: float
+    baseline: Group | None
+    rc: Group | None
+
+    @property
+    def task(self) -> str:
+        return task_name(self.env_id)
+
+    @property
+    def row(self) -> str:
+        """The task, with the context and a non-default RC variant in brackets."""
+        extra = "; ".join(x for x in (self.context, self.rc_label) if x)
+        return f"{self.task} ({extra})" if extra else self.task
+
+
+def comparisons(groups: Iterable[Group]) -> list[Comparison]:
+    """Every baseline / RC pair of the groups (a side may be missing), sorted."""
+    out = []
+    for (algo, family), labels in partitions(groups).items():
+        cells: dict[tuple, dict[str, Group]] = defaultdict(dict)
+        rc_labels: dict[tuple, set[str]] = defaultdict(set)
+        for g in labels.groups:
+            if not (g.is_baseline or g.is_rc):
+                continue
+            where = (g.env_id, labels.context(g))
+            if g.is_rc:
+                label = labels.switch_rule(g)
+                rc_labels[where].add(label)
+                cells[(*where, label, g.w_c)]["rc"] = g
+        for g in labels.groups:
+            if g.is_baseline:
+                where = (g.env_id, labels.context(g))
+                for label in rc_labels[where] or {""}:
+                    cells[(*where, label, g.w_c)]["baseline"] = g
+        for (env_id, context, label, w_c), pair in cells.items():
+            out.append(
+                Comparison(
+                    algo, family, env_id, context, label, w_c, pair.get("baseline"), pair.get("rc")
+                )
+            )
+    return sorted(out, key=lambda c: (c.algo, str(c.family), c.row, c.w_c))
+
+
+def constraint_return(run: Run) -> float | None:
+    """``r_c = sum_k constraint[k] * term_k`` of the last-window means (before ``w_c``)."""
+    return _weighted(run, run.spec.get("constraint", {}))
+
+
+def base_return(run: Run) -> float | None:
+    """``r_b = sum_k base[k] * term_k`` of the last-window means: the base group alone, the same
+    for every ``base_terms`` subset (the summary's ``return_base`` includes the subset)."""
+    return _weighted(run, run.spec.get("base", {}))
+
+
+def _weighted(run: Run, weights: dict[str, float]) -> float | None:
+    values = [run.summary.get(f"term/{k}_last") for k in weights]
+    if not weights or any(v is None for v in values):
+        return None
+    return math.fsum(w * v for w, v in zip(weights.values(), values, strict=True))
+
+
+FAMILY_METRICS: tuple[tuple[str, str | Callable[[Run], float | None], int], ...] = (
+    ("return (report w_c)", "return_report_last", 1),
+    ("r_b", base_return, 1),
+    ("r_c", constraint_return, 1),
+    ("success rate", "success_rate_last", 3),
+)
+"""(column, summary key or function of a run, decimals) of the family tables and figures."""
+FAMILY_TITLES = {"robot": "Mobile robot", "highway": "Highway driving", "pusht": "PushT"}
+"""the task families outside DM Control that get a table and a figure over w_c, by title."""
