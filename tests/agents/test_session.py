@@ -396,3 +396,16 @@ def test_old_checkpoint_format_is_refused(tmp_path):
     torch.save({**state, "format": 1}, path)
     with pytest.raises(ConfigError, match="format 1"):
         rc_td3.main(rc_td3.Args(resume=str(tmp_path / "old")))
+
+
+@pytest.mark.parametrize("env_id", ["rc_envs/PushT-v0", "rc_envs/racetrack-v0"])
+def test_auto_runs_on_families_without_a_paper_threshold(env_id, tmp_path):
+    """No Gamma was ever calibrated for these: `auto` takes the scale-free rule from the bounds."""
+    rc_td3.main(
+        tiny(rc_td3, tmp_path, env_id=env_id, switch_threshold=None, total_timesteps=300,
+             steps_per_iter=100, learning_starts=100, eval_every=0, run_name="u")
+    )  # fmt: skip
+    config = json.loads((tmp_path / "u" / "config.json").read_text())
+    assert config["switch_rule"] == "scale-free" and config["switch_margin"] > 0
+    low, high = config["base_value_range"]
+    assert config["switch_margin"] == pytest.approx(0.05 * (high - low))
