@@ -20,6 +20,7 @@ from rc_agents.experiments import grouping, publish
 from rc_agents.runlog import METRICS_FORMAT, WALL_CLOCK_KEYS, read_metrics
 from rc_agents.session import Session, code_version
 from rc_envs import RewardSpec
+from tests.agents.crashing import Crash, crash_after
 from tests.agents.toy_envs import PENDULUM
 
 
@@ -31,22 +32,6 @@ def tiny(module, tmp_path, **kw):
         runs_dir=str(tmp_path), progress=False, seed=3,
     )  # fmt: skip
     return module.Args(**{**base, **kw})
-
-
-class Crash(Exception):
-    pass
-
-
-def crash_after(monkeypatch, iteration: int) -> None:
-    """Make ``Session.end_iteration`` raise ``Crash`` after logging ``iteration``."""
-    original = Session.end_iteration
-
-    def crashing(self, agent, metrics):
-        original(self, agent, metrics)
-        if self.iteration == iteration:
-            raise Crash
-
-    monkeypatch.setattr(Session, "end_iteration", crashing)
 
 
 def deterministic(run_dir):

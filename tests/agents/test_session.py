@@ -14,6 +14,7 @@ from rc_agents.config import ConfigError
 from rc_agents.envs import EnvError
 from rc_agents.runlog import WALL_CLOCK_KEYS, read_metrics
 from rc_agents.session import Session
+from tests.agents.crashing import Crash, crash_after
 from tests.agents.toy_envs import PENDULUM, PENDULUM_COSTS, REACH, REACH_ROBOT
 
 ALGOS = {"td3": rc_td3, "sac": rc_sac}
@@ -44,10 +45,6 @@ def deterministic(records):
     return [{k: v for k, v in r.items() if k not in WALL_CLOCK_KEYS} for r in records]
 
 
-class Crash(Exception):
-    pass
-
-
 @pytest.mark.parametrize(
     "algo, env_id",
     [
@@ -70,19 +67,12 @@ def test_checkpoint_then_resume_equals_an_uninterrupted_run(algo, env_id, tmp_pa
     # Crash after iteration 5: the checkpoint is from iteration 3 (mid-episode: step 450 of a 200-
     # or 1000-step episode),
     # so iterations 4-5 were logged but must be dropped and redone on resume.
-    original = Session.end_iteration
-
-    def crashing(self, agent, metrics):
-        original(self, agent, metrics)
-        if self.iteration == 5:
-            raise Crash
-
-    monkeypatch.setattr(Session, "end_iteration", crashing)
+    crash_after(monkeypatch, 5)
     with pytest.raises(Crash):
         module.main(tiny(module, tmp_path, run_name="part", checkpoint_every=3, env_id=env_id))
     partial = read_metrics(tmp_path / "part")
     assert deterministic(partial) == deterministic(full[: len(partial)])  # same seed, same metrics
-    monkeypatch.setattr(Session, "end_iteration", original)
+    monkeypatch.undo()
 
     module.main(module.Args(resume=str(tmp_path / "part")))
     resumed = read_metrics(tmp_path / "part")
@@ -100,17 +90,10 @@ def test_checkpoint_then_resume_equals_an_uninterrupted_run(algo, env_id, tmp_pa
 
 def crash_then_resume(module, tmp_path, monkeypatch, run_name, after_iteration, **kw):
     """Run ``tiny(**kw)`` as ``run_name``, crash it after ``after_iteration``, resume it."""
-    original = Session.end_iteration
-
-    def crashing(self, agent, metrics):
-        original(self, agent, metrics)
-        if self.iteration == after_iteration:
-            raise Crash
-
-    monkeypatch.setattr(Session, "end_iteration", crashing)
+    crash_after(monkeypatch, after_iteration)
     with pytest.raises(Crash):
         module.main(tiny(module, tmp_path, run_name=run_name, **kw))
-    monkeypatch.setattr(Session, "end_iteration", original)
+    monkeypatch.undo()
     module.main(module.Args(resume=str(tmp_path / run_name)))
 
 

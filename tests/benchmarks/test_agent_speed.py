@@ -76,13 +76,17 @@ def measure(benchmark, key: tuple[str, str, int], fn) -> None:
 
 
 # ----------------------------------------------------------------- ours
-def ours(algo: str, obs_dim: int, act_dim: int):
+def new_agent(algo: str, obs_dim: int, act_dim: int):
+    """RC-TD3 or RC-SAC with the paper's networks on [-1, 1] actions, seeded."""
     torch.manual_seed(0)
     low, high = -np.ones(act_dim, np.float32), np.ones(act_dim, np.float32)
     if algo == "td3":
-        agent = rc_td3.RCTD3(obs_dim, act_dim, low, high, rc_td3.Args(gamma=0.99))
-    else:
-        agent = rc_sac.RCSAC(obs_dim, act_dim, low, high, rc_sac.Args(gamma=0.99))
+        return rc_td3.RCTD3(obs_dim, act_dim, low, high, rc_td3.Args(gamma=0.99))
+    return rc_sac.RCSAC(obs_dim, act_dim, low, high, rc_sac.Args(gamma=0.99))
+
+
+def ours(algo: str, obs_dim: int, act_dim: int):
+    agent = new_agent(algo, obs_dim, act_dim)
     buffer = TermReplayBuffer(FILL + 100, (obs_dim,), act_dim, SPEC.n_terms)
     obs, act, terms, done = random_data(obs_dim, act_dim)
     for i in range(FILL):
@@ -319,12 +323,7 @@ def reweight_pair(algo: str, obs_dim: int, act_dim: int):
     reward = terms @ SPEC.weights().astype(np.float32)
     rounds = {}
     for name in ("term", "stored"):
-        torch.manual_seed(0)
-        low, high = -np.ones(act_dim, np.float32), np.ones(act_dim, np.float32)
-        if algo == "td3":
-            agent = rc_td3.RCTD3(obs_dim, act_dim, low, high, rc_td3.Args(gamma=0.99))
-        else:
-            agent = rc_sac.RCSAC(obs_dim, act_dim, low, high, rc_sac.Args(gamma=0.99))
+        agent = new_agent(algo, obs_dim, act_dim)
         buffer = TermReplayBuffer(FILL + 100, (obs_dim,), act_dim, SPEC.n_terms)
         if name == "stored":
             buffer.terms = np.zeros(buffer.capacity, np.float32)  # one scalar per row
