@@ -118,6 +118,11 @@ def summarize(run_dir: Path, total_steps: int, window: int, extra: dict[str, Any
     """:func:`window_summary` of the run's episodes with ``extra``, written to ``summary.json``."""
     means = window_summary(read_metrics(run_dir, "episode"), total_steps, window)
     summary = {"total_steps": total_steps, "window": window, **extra, **means}
-    with open(Path(run_dir) / "summary.json", "w", encoding="utf-8") as f:
-        json.dump(summary, f, indent=2)
+    write_json(Path(run_dir) / "summary.json", summary)
     return summary
+
+
+def write_json(path: Path, record: dict[str, Any]) -> None:
+    """Write ``record`` as indented JSON (config.json, summary.json)."""
+    with open(path, "w", encoding="utf-8") as f:
+        json.dump(record, f, indent=2)

@@ -21,7 +21,6 @@ See ``docs/sb3.md`` for the defaults, the fit loss of each algorithm and the pit
 
 from __future__ import annotations
 
-import json
 import math
 from operator import attrgetter
 from pathlib import Path
@@ -50,7 +49,8 @@ from rc_agents.curriculum import (
     scale_free_margin,
 )
 from rc_agents.envs import reward_family
-from rc_agents.runlog import METRICS_FORMAT, RunLogger, summarize
+from rc_agents.provenance import platform_record
+from rc_agents.runlog import METRICS_FORMAT, RunLogger, summarize, write_json
 from rc_agents.session import code_version
 from rc_envs import RewardSpec, reward_spec_of
 
@@ -470,8 +470,7 @@ class RewardCurriculumCallback(BaseCallback):
             )
         self.run_dir.mkdir(parents=True, exist_ok=True)
         if fresh:
-            with open(config_path, "w", encoding="utf-8") as f:
-                json.dump(self._config(), f, indent=2)
+            write_json(config_path, self._config())
         self._run_log = RunLogger(self.run_dir)
 
     def _config(self) -> dict[str, Any]:
@@ -507,6 +506,7 @@ class RewardCurriculumCallback(BaseCallback):
             "reward_spec": spec.to_json(),
             "code_version": code_version(),
             "metrics_format": METRICS_FORMAT,
+            "platform": platform_record(),
         }
         if c.margin is not None:
             record["switch_margin"] = c.margin

@@ -55,7 +55,8 @@ from rc_agents.config import (
 from rc_agents.curriculum import RewardCurriculum, scale_free_margin
 from rc_agents.envs import EnvError, EpisodeTracker, checked_terms, make_env, reward_family
 from rc_agents.evaluation import evaluate
-from rc_agents.runlog import METRICS_FORMAT, RunLogger, summarize
+from rc_agents.provenance import platform_record, same_platform
+from rc_agents.runlog import METRICS_FORMAT, RunLogger, summarize, write_json
 from rc_envs import reward_spec_of
 
 CHECKPOINT_FORMAT = 2  # 2: torch.optim.Adam state dicts, nn.Sequential actors
@@ -307,12 +308,13 @@ class Session:
                 "action_dim": self.action_dim,
                 "code_version": self._code_version,
                 "metrics_format": METRICS_FORMAT,
+                "platform": platform_record(),
             }
-            with open(self.run_dir / "config.json", "w", encoding="utf-8") as f:
-                json.dump(config, f, indent=2)
+            write_json(self.run_dir / "config.json", config)
             self.logger = RunLogger(self.run_dir)
             self._new_episode()
         else:
+            self._record_resume_platform()
             self.logger = RunLogger(self.run_dir, offset=metrics_offset, purge_step=self.step + 1)
         self._printed = (self.step, time.perf_counter())
         self.bar = tqdm(
@@ -323,6 +325,32 @@ class Session:
             disable=not self.args.progress,
             desc=f"{self.algo} {self.args.env_id}",
         )
+
+    def _record_resume_platform(self) -> None:
+        """A run continued on another platform says so, and ``config.json`` lists where and when
+        (``resumed_on``): from that step on it cannot match an uninterrupted run bit for bit."""
+        path = self.run_dir / "config.json"
+        try:
+            config = json.loads(path.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            return
+        if "platform" not in config:  # a run from before platforms were recorded
+            return
+        here = platform_record()
+        last = ([config["platform"]] + [r["platform"] for r in config.get("resumed_on", [])])[-1]
+        if same_platform(last, here):
+            return
+        print(
+            f"note: {self.run_dir} continues at step {self.step} on another platform "
+            f"({here['cpu']}, {' '.join(here['isa'])}) than it last ran on: from here on it is "
+            "not bit-identical to an uninterrupted run",
+            file=sys.stderr,
+        )
+        config["resumed_on"] = [
+            *config.get("resumed_on", []),
+            {"step": self.step, "platform": here},
+        ]
+        write_json(path, config)
 
     def _switch_record(self) -> dict[str, Any]:
         """What the scale-free rule derived from the bounds, for config.json (empty otherwise)."""
