@@ -12,7 +12,10 @@
 - ``switch_<algo>_<task>[__<settings>].png``: the auto switch rule at work, a panel per ``w_c``: the
   fit loss J_{pi,Q} of every auto-switch seed per iteration, its threshold Gamma_CR and switch step;
 - ``robot.png``, ``highway.png``, ``pusht.png``: a task family's return, r_b, r_c and success
-  rate over ``w_c``, mean ± std.
+  rate over ``w_c``, mean ± std;
+- ``subsets_<algo>_<task>[__<settings>].png``: where runs never switch (trained on one base-reward
+  subset throughout, ``TD3 on r_gpv``), the success rate and r_b over training of each subset
+  beside the baseline on the full reward (the paper's "Mobile robot base reward" appendix).
 """
 
 from __future__ import annotations
@@ -69,8 +72,11 @@ class Curve:
     switches: tuple[float, ...]
 
 
-def curve(group: Group, metric: str = "return_report") -> Curve | None:
-    """The training curve of ``group`` from its runs' episode records (None without any).
+def curve(
+    group: Group, metric: str | Callable[[Run, dict], float | None] = "return_report"
+) -> Curve | None:
+    """The training curve of ``group`` from its runs' episode records (None without any):
+    ``metric`` is an episode key or a function of (run, episode record).
 
     The grid spans the budget; points where a seed has no episode in the window are left out.
     """
@@ -78,14 +84,12 @@ def curve(group: Group, metric: str = "return_report") -> Curve | None:
     window = float(group.settings.get("summary_window", 50_000))
     per_seed = []
     for run in group.runs:
-        episodes = [e for e in run.metrics("episode") if e.get(metric) is not None]
-        if episodes:
-            per_seed.append(
-                (
-                    np.array([e["step"] for e in episodes], dtype=np.float64),
-                    np.array([e[metric] for e in episodes], dtype=np.float64),
-                )
-            )
+        value = metric if callable(metric) else (lambda _, e: e.get(metric))
+        points = [(e["step"], value(run, e)) for e in run.metrics("episode")]
+        points = [(step, v) for step, v in points if v is not None]
+        if points:
+            steps, values = zip(*points, strict=True)
+            per_seed.append((np.array(steps, dtype=np.float64), np.array(values, dtype=np.float64)))
     if not per_seed:
         return None
     end = float(total) if total else max(s[-1] for s, _ in per_seed)
@@ -436,6 +440,58 @@ def family_figures(groups: list[Group], out_dir: Path) -> list[Path]:
     return paths
 
 
+def episode_base_return(run: Run, episode: dict) -> float | None:
+    """r_b of one episode record: the base group alone at its weights (the same for every
+    ``base_terms`` subset, whose episode ``return_base`` includes the subset)."""
+    weights = run.spec.get("base", {})
+    values = [episode.get(f"term/{k}") for k in weights]
+    if not weights or any(v is None for v in values):
+        return None
+    return math.fsum(w * v for w, v in zip(weights.values(), values, strict=True))
+
+
+SUBSET_PANELS = (
+    ("success rate", "is_success"),
+    ("r_b: base return", episode_base_return),
+)
+"""(panel title, episode metric) of the base-subset figures."""
+
+
+def subset_figures(groups: list[Group], out_dir: Path) -> list[Path]:
+    """The paper's "Mobile robot base reward" experiment, per (algo, task, settings, w_c) with a
+    run that never switches (``TD3 on r_gp``, ``on r_gpv``, ...): the success rate and r_b over
+    training of each base subset beside the baseline on the full reward;
+    ``subsets_<algo>_<task>[__<settings>].png``."""
+    paths = []
+    for algo, labels, context, members in task_sets(groups):
+        never = [g for g in members if g.never_switches]
+        if not never:
+            continue
+        shown = sorted(
+            [g for g in members if g.is_baseline and g.w_c in {n.w_c for n in never}] + never,
+            key=lambda g: (g.w_c, variant_order(g), labels.variant(g)),
+        )
+        fig, axes = _grid(len(SUBSET_PANELS), cols=2)
+        for ax, (title, metric) in zip(axes, SUBSET_PANELS, strict=True):
+            for i, g in enumerate(shown):
+                c = curve(g, metric)
+                if c is None:
+                    continue
+                name = "full reward" if g.is_baseline else labels.variant(g).rsplit(" on ", 1)[1]
+                label = f"{name}, w_c {g.w_c:g} ({len(g.runs)})"
+                k, color = c.steps / 1000, f"C{i % 10}"
+                ax.plot(k, c.median, color=color, lw=1.3, label=label)
+                ax.fill_between(k, c.q25, c.q75, color=color, alpha=0.2, lw=0)
+            ax.set_title(title, fontsize=10)
+            ax.set_xlabel("env steps [k]", fontsize=8)
+            ax.grid(alpha=0.3)
+        axes[0].legend(fontsize=6, title="trained on (seeds): median, IQR", title_fontsize=6)
+        task = members[0].task
+        _suptitle(fig, f"{_task_title(algo, task, context)}: base-reward subsets, running means")
+        paths.append(_save(fig, _task_path(out_dir, "subsets", algo, task, context)))
+    return paths
+
+
 def draw_all(groups: list[Group], out_dir: Path) -> list[Path]:
     """Every figure the runs have data for; returns their paths."""
     return (
@@ -444,4 +500,5 @@ def draw_all(groups: list[Group], out_dir: Path) -> list[Path]:
         + term_figures(groups, out_dir)
         + switch_figures(groups, out_dir)
         + family_figures(groups, out_dir)
+        + subset_figures(groups, out_dir)
     )

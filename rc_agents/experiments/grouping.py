@@ -11,6 +11,8 @@ aggregate statistics (``aggregate``) and the figures (``figures``) all read runs
 
 from __future__ import annotations
 
+import functools
+import inspect
 import json
 import math
 from collections import defaultdict
@@ -25,7 +27,7 @@ from rc_agents.runlog import read_metrics, window_summary
 IGNORED_KEYS = frozenset(
     {"seed", "run_name", "runs_dir", "resume", "progress", "torch_threads", "device"}
     | {"eval_every", "eval_episodes", "checkpoint_every", "code_version"}
-    | {"print_every", "metrics_format"}
+    | {"print_every", "metrics_format", "platform", "resumed_on"}
 )
 """config keys that cannot change the training data or are per-run by nature."""
 DERIVED_KEYS = frozenset(
@@ -33,8 +35,9 @@ DERIVED_KEYS = frozenset(
     | {"switch_margin", "base_value_range"}
 )
 """config keys that follow from the env flags (``algo`` is kept separately)."""
-CURRICULUM_KEYS = ("curriculum", "switch_step", "reset_on_switch")
-"""flags that the variant label of a group (baseline, RC, static switch, reset) describes."""
+CURRICULUM_KEYS = ("curriculum", "switch_step", "reset_on_switch", "env_kwargs.base_terms")
+"""flags that the variant label of a group (baseline, RC, static switch, reset, the base-reward
+subset a never-switching run trains on) describes."""
 RC_KEYS = ("switch_rule", "switch_threshold", "switch_fraction", "switch_patience")
 """flags of the auto switch only; shown in the variant label where they vary."""
 TRANSITION_KEYS = ("transition", "ramp_steps")
@@ -137,8 +140,44 @@ def load_runs(runs_dir: Path, window: int | None = None) -> list[Run]:
     """Every finished run below ``runs_dir`` (directories with config.json and summary.json);
     ``window``: each :func:`rewindowed` to it."""
     paths = sorted(p.parent for p in Path(runs_dir).rglob("summary.json"))
-    runs = [load_run(p) for p in paths if (p / "config.json").exists()]
+    runs = with_env_defaults([load_run(p) for p in paths if (p / "config.json").exists()])
     return runs if window is None else [rewindowed(run, window) for run in runs]
+
+
+def with_env_defaults(runs: list[Run]) -> list[Run]:
+    """Each run with the constructor default of every ``env_kwargs`` key that another run of the
+    same env gives: a run without ``--env-kwargs base_terms=gp`` trained on the same env as one
+    with it, and is grouped and labelled with it."""
+    given: dict[str, set[str]] = defaultdict(set)
+    for run in runs:
+        env_id = str(run.settings.get("env_id"))
+        given[env_id] |= {k for k in run.settings if k.startswith("env_kwargs.")}
+    out = []
+    for run in runs:
+        env_id = str(run.settings.get("env_id"))
+        missing = {k.split(".", 1)[1] for k in given[env_id] if k not in run.settings}
+        defaults = env_kwarg_defaults(env_id) if missing else {}
+        filled = {f"env_kwargs.{k}": defaults[k] for k in sorted(missing) if k in defaults}
+        out.append(replace(run, settings={**run.settings, **filled}) if filled else run)
+    return out
+
+
+@functools.cache
+def env_kwarg_defaults(env_id: str) -> dict[str, Any]:
+    """The keyword defaults of a registered env's constructor, with its registered kwargs on top
+    (empty for an ID that is not registered here)."""
+    import gymnasium as gym
+
+    import rc_envs  # noqa: F401 (registers the suite)
+
+    try:
+        spec = gym.spec(env_id)
+        creator = gym.envs.registration.load_env_creator(spec.entry_point)
+    except (gym.error.Error, ImportError, AttributeError, ValueError):
+        return {}
+    parameters = inspect.signature(creator).parameters.values()
+    defaults = {p.name: p.default for p in parameters if p.default is not inspect.Parameter.empty}
+    return {**defaults, **spec.kwargs}
 
 
 def _key(value: Any) -> str:
@@ -196,6 +235,14 @@ class Group:
     @property
     def is_baseline(self) -> bool:
         return self.curriculum == "off"
+
+    @property
+    def never_switches(self) -> bool:
+        """A static switch beyond the budget: trained on the base reward (subset) throughout."""
+        s = self.settings
+        return self.curriculum == "static" and _never(
+            s.get("switch_step"), s.get("total_timesteps")
+        )
 
     @property
     def is_rc(self) -> bool:
@@ -324,12 +371,17 @@ class Labels:
             return base
         name = rc
         step, total = s.get("switch_step"), s.get("total_timesteps")
-        if group.curriculum == "static" and _never(step, total):
-            return f"{base} on r_b"  # the switch lies beyond the budget: phase 0 throughout
+        if group.never_switches:
+            # the switch lies beyond the budget: phase 0 throughout, on the base subset if named
+            subset = s.get("env_kwargs.base_terms")
+            return f"{base} on r_{subset}" if isinstance(subset, str) else f"{base} on r_b"
         if group.curriculum == "static":
             name += f" static {_fraction(step, total)}"
         elif group.curriculum != "auto":
             name += f" {group.curriculum}"
+        subset = s.get("env_kwargs.base_terms")
+        if "env_kwargs.base_terms" in self.varying and isinstance(subset, str):
+            name += f", base r_{subset}"
         if s.get("transition", "hard") == "ramp":
             name += f", ramp {_fraction(s.get('ramp_steps'), None)}"
         if s.get("reset_on_switch", "none") != "none":

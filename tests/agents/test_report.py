@@ -143,14 +143,14 @@ def test_grouping_keeps_static_switch_steps_budgets_and_env_kwargs_apart(tmp_pat
     labels = grouping.partitions(groups)[("rc_td3", "dmc")]
     names = sorted((labels.variant(g), labels.context(g)) for g in groups)
     assert names == [
-        ("RC-TD3", "env_kwargs.base_terms=gpv, future_flag=–, total_timesteps=200000"),
-        ("RC-TD3", "env_kwargs.base_terms=–, future_flag=–, total_timesteps=200000"),
-        ("RC-TD3 static T/2", "env_kwargs.base_terms=–, future_flag=–, total_timesteps=200000"),
-        ("RC-TD3 static T/3", "env_kwargs.base_terms=–, future_flag=–, total_timesteps=200000"),
-        ("RC-TD3 static T/8", "env_kwargs.base_terms=–, future_flag=–, total_timesteps=200000"),
-        ("TD3", "env_kwargs.base_terms=–, future_flag=x, total_timesteps=200000"),
-        ("TD3", "env_kwargs.base_terms=–, future_flag=–, total_timesteps=100000"),
-        ("TD3", "env_kwargs.base_terms=–, future_flag=–, total_timesteps=200000"),
+        ("RC-TD3", "future_flag=–, total_timesteps=200000"),
+        ("RC-TD3 static T/2", "future_flag=–, total_timesteps=200000"),
+        ("RC-TD3 static T/3", "future_flag=–, total_timesteps=200000"),
+        ("RC-TD3 static T/8", "future_flag=–, total_timesteps=200000"),
+        ("RC-TD3, base r_gpv", "future_flag=–, total_timesteps=200000"),
+        ("TD3", "future_flag=x, total_timesteps=200000"),
+        ("TD3", "future_flag=–, total_timesteps=100000"),
+        ("TD3", "future_flag=–, total_timesteps=200000"),
     ]
     table = tables.all_configs_table(groups)
     assert table.count("RC-TD3 static") == 3
@@ -650,6 +650,31 @@ def test_transitions_rules_and_base_only_runs_get_their_own_groups_and_labels(tm
         "RC-TD3, ramp 100k (switch_rule=paper, switch_threshold=-50.0)",
         "TD3 on r_b",
     ]
+
+
+def test_runs_without_an_env_kwarg_take_the_envs_default_and_subsets_get_a_figure(tmp_path):
+    """The robot's base_terms defaults to "gp": TD3 on r_gp given explicitly and the runs given
+    nothing share one partition and figure; other subsets are variants beside them; the platform
+    a run was made on does not split a configuration."""
+    robot = {"env": "MobileRobot", "family": "robot", "w_c": 0.5, "success": True}
+    robot["late"] = {"goal": 100.0, "progress": 8.0, "velocity": -5.0, "action": -2.0, "path": -1.0}
+    for seed in (1, 2):
+        platform = {"cpu": f"cpu {seed}", "isa": ["avx2"]}
+        write_run(tmp_path, f"off_{seed}", seed=seed, curriculum="off", platform=platform, **robot)
+        for subset in ("gp", "gpv"):
+            write_run(tmp_path, f"{subset}_{seed}", seed=seed, curriculum="static",
+                      static_step=10**9, env_kwargs={"base_terms": subset}, **robot)  # fmt: skip
+    runs = grouping.load_runs(tmp_path)
+    assert {r.settings["env_kwargs.base_terms"] for r in runs} == {"gp", "gpv"}
+    groups = grouping.group_runs(runs)
+    assert sorted(len(g.runs) for g in groups) == [2, 2, 2]
+    labels = grouping.partitions(groups)[("rc_td3", "robot")]
+    assert sorted((labels.variant(g), labels.context(g)) for g in groups) == [
+        ("TD3", ""), ("TD3 on r_gp", ""), ("TD3 on r_gpv", ""),
+    ]  # fmt: skip
+    (path,) = figures.subset_figures(groups, tmp_path / "figures")
+    assert path.name == "subsets_rc_td3_MobileRobot.png" and path.stat().st_size > 10_000
+    assert figures.subset_figures([g for g in groups if not g.never_switches], tmp_path) == []
 
 
 def test_switch_cells_keep_steps_that_are_not_whole_thousands():
