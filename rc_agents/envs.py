@@ -7,6 +7,7 @@ reports them, and ``env.unwrapped.metadata["reward_family"]`` ("dmc", "robot", o
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import gymnasium as gym
@@ -104,11 +105,13 @@ class EpisodeTracker:
 
     def finish(self, info: dict[str, Any]) -> dict[str, Any]:
         """The record of the episode that just ended (``info`` of its last step); then start anew."""
+        # products summed exactly (math.fsum), not by a BLAS dot whose rounding depends on the
+        # CPU's kernel: the returns are then the same bits on every machine the sums are
         record: dict[str, Any] = {
             "length": self.length,
-            "return": float(self.sums @ self._w_train),
-            "return_report": float(self.sums @ self._w_report),
-            "return_base": float(self.sums @ self._w_base),
+            "return": math.fsum(self.sums * self._w_train),
+            "return_report": math.fsum(self.sums * self._w_report),
+            "return_base": math.fsum(self.sums * self._w_base),
         }
         for name, value in zip(self.spec.terms, self.sums, strict=True):
             record[f"term/{name}"] = float(value)

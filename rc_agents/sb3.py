@@ -48,7 +48,7 @@ from rc_agents.curriculum import (
     RewardCurriculum,
     scale_free_margin,
 )
-from rc_agents.envs import reward_family
+from rc_agents.envs import EpisodeTracker, reward_family
 from rc_agents.provenance import platform_record
 from rc_agents.runlog import METRICS_FORMAT, RunLogger, summarize, write_json
 from rc_agents.session import code_version
@@ -368,8 +368,7 @@ class RewardCurriculumCallback(BaseCallback):
         self.spec: RewardSpec | None = None
         self._algo = ""
         self._pending_state: dict | None = None
-        self._sums = np.zeros((0, 0))  # per sub-env term sums and lengths of running episodes
-        self._lengths = np.zeros(0, dtype=np.int64)
+        self._episodes_running: list[EpisodeTracker] = []  # one per sub-env
         self._updates_seen = 0  # the model's gradient steps accounted for
         self._fit_sum, self._fit_n = 0.0, 0  # actor losses since the last check
 
@@ -394,9 +393,6 @@ class RewardCurriculumCallback(BaseCallback):
         if self.curriculum is None:
             self.curriculum = self._build_curriculum(spec)
             self.spec = spec
-            self._w_train = spec.weights()
-            self._w_report = spec.weights(spec.report_w_c)
-            self._w_base = spec.base_weights()
             self._rng = np.random.default_rng(self.model.seed)
             if self._pending_state is not None:
                 self.curriculum.load_state_dict(self._pending_state)
@@ -448,9 +444,8 @@ class RewardCurriculumCallback(BaseCallback):
             )
         self._term_buffer().set_weights(self.curriculum.weights())
         n_envs = self.training_env.num_envs
-        if self.locals.get("reset_num_timesteps", True) or self._sums.shape[0] != n_envs:
-            self._sums = np.zeros((n_envs, self.spec.n_terms))
-            self._lengths = np.zeros(n_envs, dtype=np.int64)
+        if self.locals.get("reset_num_timesteps", True) or len(self._episodes_running) != n_envs:
+            self._episodes_running = [EpisodeTracker(self.spec) for _ in range(n_envs)]
         self._next_check = (
             self.model.num_timesteps // self.steps_per_iter + 1
         ) * self.steps_per_iter
@@ -579,8 +574,7 @@ class RewardCurriculumCallback(BaseCallback):
     def _on_step(self) -> bool:
         infos, dones = self.locals["infos"], self.locals["dones"]
         for i, info in enumerate(infos):
-            self._sums[i] += self.spec.term_vector(info["reward_terms"])
-            self._lengths[i] += 1
+            self._episodes_running[i].add(self.spec.term_vector(info["reward_terms"]))
             if dones[i]:
                 self._log_episode(i, info)
         if self.num_timesteps >= self._next_check:
@@ -591,26 +585,14 @@ class RewardCurriculumCallback(BaseCallback):
         return True
 
     def _log_episode(self, i: int, info: dict[str, Any]) -> None:
-        sums = self._sums[i]
-        episode: dict[str, Any] = {
-            "length": int(self._lengths[i]),
-            "return": float(sums @ self._w_train),
-            "return_report": float(sums @ self._w_report),
-            "return_base": float(sums @ self._w_base),
-            **{f"term/{name}": float(v) for name, v in zip(self.spec.terms, sums, strict=True)},
-        }
+        episode = self._episodes_running[i].finish(info)
         for key, value in episode.items():
-            self.logger.record_mean(f"episode/{key}", float(value))
+            if isinstance(value, (int, float)) and not isinstance(value, bool):
+                self.logger.record_mean(f"episode/{key}", float(value))
         if self._run_log is not None:
-            if "outcome" in info:
-                episode["outcome"] = None if info["outcome"] is None else str(info["outcome"])
-            if "is_success" in info:
-                episode["is_success"] = bool(info["is_success"])
             episode.update(episode=self._episodes, phase=self.curriculum.phase)
             self._run_log.log("episode", self.num_timesteps, episode)
         self._episodes += 1
-        self._sums[i] = 0.0
-        self._lengths[i] = 0
 
     def _check(self) -> None:
         curriculum = self.curriculum
