@@ -57,3 +57,23 @@ def test_published_metrics_read_as_the_originals(tmp_path):
     assert [r["kind"] for r in read_metrics(dest, "episode")] == ["episode"]  # not the "note"
     with pytest.raises(FileNotFoundError, match="no metrics.jsonl"):
         read_metrics(tmp_path / "runs")
+
+
+def test_a_run_with_other_flags_under_a_published_name_is_refused(tmp_path):
+    """A sweep's names do not show every flag (a budget): publishing must not replace a run by
+    another of the same name; a rerun that differs only in provenance or output flags may."""
+    src, dest = tmp_path / "runs", tmp_path / "results"
+    run = make_run(src, "robot_s1")
+    (run / "config.json").write_text('{"algo": "rc_td3", "total_timesteps": 300000}')
+    publish.main(publish.PublishArgs(str(src), str(dest)))
+    (run / "config.json").write_text(
+        '{"algo": "rc_td3", "total_timesteps": 300000, "code_version": "0.2", "platform": {},'
+        ' "checkpoint_every": 5, "runs_dir": "/elsewhere"}'
+    )
+    (run / "summary.json").write_text('{"return_report_last": 2.0}')
+    assert publish.main(publish.PublishArgs(str(src), str(dest))) == [dest / "robot_s1"]
+    (run / "config.json").write_text('{"algo": "rc_td3", "total_timesteps": 1000000}')
+    (run / "summary.json").write_text('{"return_report_last": 3.0}')
+    with pytest.raises(SystemExit, match="differs in total_timesteps"):
+        publish.main(publish.PublishArgs(str(src), str(dest)))
+    assert (dest / "robot_s1" / "summary.json").read_text() == '{"return_report_last": 2.0}'
