@@ -23,11 +23,12 @@ import subprocess
 import sys
 import tempfile
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Annotated, Any
 
 import tyro
+from tqdm import tqdm
 
 from rc_agents.provenance import platform_record
 from rc_agents.runlog import WALL_CLOCK_KEYS, read_metrics
@@ -171,9 +172,11 @@ def verify(
     rtol: float = 0.0,
     code: Path | None = None,
     poll_s: float = 0.5,
+    progress: bool = False,
 ) -> Difference | None:
     """Rerun ``run_dir`` for ``steps`` env steps (with the package of the checkout ``code`` when
-    given, else this one); the first difference from its log, or None."""
+    given, else this one); the first difference from its log, or None. ``progress``: a bar of the
+    rerun's env steps on stderr."""
     config = json.loads((run_dir / "config.json").read_text(encoding="utf-8"))
     published = [r for r in read_metrics(run_dir) if r["step"] <= steps]
     with tempfile.TemporaryDirectory(prefix="rc-verify-") as tmp:
@@ -189,17 +192,22 @@ def verify(
             [sys.executable, "-c", RERUN, str(flags_file)], stdout=subprocess.DEVNULL, env=env
         )
         metrics, offset, rerun = Path(tmp) / "rerun" / "metrics.jsonl", 0, []
+        bar = tqdm(total=steps, unit="step", disable=not progress, desc="rerun", leave=False)
         try:
             while len(rerun) < len(published):
                 new, offset = _read_new(metrics, offset)
+                checked = len(rerun)
                 rerun += new
-                difference = first_difference(published, rerun, rtol)
+                difference = first_difference(published[checked:], rerun[checked:], rtol)
                 if difference is not None:
-                    return difference
-                if not new and process.poll() is not None:
+                    return replace(difference, index=difference.index + checked)
+                if new:
+                    bar.update(min(new[-1]["step"], steps) - bar.n)
+                elif process.poll() is not None:
                     break
                 time.sleep(0 if new else poll_s)
         finally:
+            bar.close()
             process.kill()
             process.wait()
     if len(rerun) < len(published):
@@ -227,9 +235,8 @@ def main(args: VerifyArgs) -> int:
     if args.code is not None:
         print(f"code:     the checkout {args.code}")
     try:
-        difference = verify(
-            run_dir, args.steps, args.rtol, None if args.code is None else Path(args.code)
-        )
+        code = None if args.code is None else Path(args.code)
+        difference = verify(run_dir, args.steps, args.rtol, code, progress=True)
     except (ValueError, RuntimeError) as e:
         sys.exit(f"error: {e}")
     if difference is None:
