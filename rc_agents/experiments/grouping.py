@@ -380,8 +380,13 @@ class Labels:
         elif group.curriculum != "auto":
             name += f" {group.curriculum}"
         subset = s.get("env_kwargs.base_terms")
-        if "env_kwargs.base_terms" in self.varying and isinstance(subset, str):
-            name += f", base r_{subset}"
+        default = env_kwarg_defaults(group.env_id).get("base_terms")
+        if (
+            "env_kwargs.base_terms" in self.varying
+            and isinstance(subset, str)
+            and subset != default
+        ):
+            name += f", base r_{subset}"  # an RC run on another base than the env's default
         if s.get("transition", "hard") == "ramp":
             name += f", ramp {_fraction(s.get('ramp_steps'), None)}"
         if s.get("reset_on_switch", "none") != "none":
