@@ -10,7 +10,6 @@ what ``config.json`` records.
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import re
 import sys
@@ -20,6 +19,7 @@ from typing import Any, Literal
 
 import torch
 
+import rc_envs.kwargs
 from rc_agents.curriculum import RULES, TRANSITIONS
 
 
@@ -117,21 +117,14 @@ DEVICE = re.compile(r"auto|cpu|cuda(:\d+)?")
 
 
 def parse_env_kwargs(pairs: tuple[str, ...] | list[str]) -> dict[str, Any]:
-    """``["k=v", ...]`` as a dict; each value is parsed as JSON when it is valid JSON, else kept as
-    a string (``time_limit=200`` -> 200, ``base_terms=gpv`` -> "gpv")."""
-    out: dict[str, Any] = {}
-    for pair in pairs:
-        key, sep, raw = pair.partition("=")
-        if not sep or not key.isidentifier():
-            raise ConfigError(f"--env-kwargs takes KEY=VALUE pairs, got {pair!r}")
-        if key in out:
-            raise ConfigError(f"--env-kwargs gives {key!r} twice")
-        if key == "w_c":
-            raise ConfigError("pass the constraint weight as --w-c, not in --env-kwargs")
-        try:
-            out[key] = json.loads(raw)
-        except json.JSONDecodeError:
-            out[key] = raw
+    """``["k=v", ...]`` as a dict, as :func:`rc_envs.kwargs.parse_env_kwargs` reads them; the
+    constraint weight has its own flag."""
+    try:
+        out = rc_envs.kwargs.parse_env_kwargs(pairs)
+    except ValueError as e:
+        raise ConfigError(str(e)) from None
+    if "w_c" in out:
+        raise ConfigError("pass the constraint weight as --w-c, not in --env-kwargs")
     return out
 
 

@@ -166,6 +166,11 @@ def _read_new(path: Path, offset: int) -> tuple[list[dict], int]:
     return [json.loads(line) for line in lines if line.strip()], offset + end
 
 
+def read_config(run_dir: Path) -> dict[str, Any]:
+    """The run's config.json, parsed."""
+    return json.loads((run_dir / "config.json").read_text(encoding="utf-8"))
+
+
 def verify(
     run_dir: Path,
     steps: int,
@@ -173,11 +178,12 @@ def verify(
     code: Path | None = None,
     poll_s: float = 0.5,
     progress: bool = False,
+    config: dict[str, Any] | None = None,
 ) -> Difference | None:
     """Rerun ``run_dir`` for ``steps`` env steps (with the package of the checkout ``code`` when
     given, else this one); the first difference from its log, or None. ``progress``: a bar of the
-    rerun's env steps on stderr."""
-    config = json.loads((run_dir / "config.json").read_text(encoding="utf-8"))
+    rerun's env steps on stderr. ``config``: the run's parsed config.json, when already read."""
+    config = config if config is not None else read_config(run_dir)
     published = [r for r in read_metrics(run_dir) if r["step"] <= steps]
     with tempfile.TemporaryDirectory(prefix="rc-verify-") as tmp:
         flags = rerun_flags(config, Path(tmp))
@@ -224,7 +230,7 @@ def main(args: VerifyArgs) -> int:
         sys.exit(f"error: {run_dir} has no config.json")
     if args.steps < 1:
         sys.exit(f"error: --steps must be positive, got {args.steps}")
-    config = json.loads((run_dir / "config.json").read_text(encoding="utf-8"))
+    config = read_config(run_dir)
     here = platform_record()
     recorded = config.get("platform")
     print(f"run:      {run_dir.name} (code version {config.get('code_version', 'unknown')})")
@@ -236,7 +242,7 @@ def main(args: VerifyArgs) -> int:
         print(f"code:     the checkout {args.code}")
     try:
         code = None if args.code is None else Path(args.code)
-        difference = verify(run_dir, args.steps, args.rtol, code, progress=True)
+        difference = verify(run_dir, args.steps, args.rtol, code, progress=True, config=config)
     except (ValueError, RuntimeError) as e:
         sys.exit(f"error: {e}")
     if difference is None:

@@ -14,7 +14,6 @@ obstacle counts) shows here in seconds, before any training.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 from collections import Counter
 from collections.abc import Callable
@@ -26,6 +25,7 @@ import gymnasium as gym  # noqa: E402
 import numpy as np  # noqa: E402
 
 import rc_envs  # noqa: E402, F401  (registers the IDs)
+from rc_envs.kwargs import parse_env_kwargs  # noqa: E402
 from rc_envs.robot import rewards  # noqa: E402
 from rc_envs.robot.controllers import PurePursuit  # noqa: E402
 
@@ -91,20 +91,6 @@ def random_actions(env: gym.Env) -> Callable:
 POLICIES = {"pure-pursuit": pure_pursuit, "random": random_actions}
 
 
-def parse_kwargs(pairs: list[str]) -> dict:
-    """``KEY=VALUE`` pairs, each value as JSON where it parses, else as a string."""
-    out = {}
-    for pair in pairs:
-        key, sep, raw = pair.partition("=")
-        if not sep:
-            raise SystemExit(f"error: --env-kwargs takes KEY=VALUE pairs, got {pair!r}")
-        try:
-            out[key] = json.loads(raw)
-        except json.JSONDecodeError:
-            out[key] = raw
-    return out
-
-
 def format_row(r: ProbeResult) -> str:
     shares = " ".join(f"{k} {r.outcomes[k]:.2f}" for k in OUTCOMES)
     terms = " ".join(f"{k} {v:+.1f}" for k, v in r.terms.items() if k != "goal")
@@ -119,7 +105,10 @@ def main(argv: list[str] | None = None) -> list[ProbeResult]:
     args = parser.parse_args(argv)
     if args.episodes < 1:
         raise SystemExit(f"error: --episodes must be positive, got {args.episodes}")
-    env_kwargs = parse_kwargs(args.env_kwargs)
+    try:
+        env_kwargs = parse_env_kwargs(args.env_kwargs)
+    except ValueError as e:
+        raise SystemExit(f"error: {e}") from None
     print(f"{ENV_ID} {env_kwargs or '(defaults)'}, {args.episodes} episodes per policy")
     results = []
     for name in args.policies:
