@@ -143,6 +143,8 @@ def rerun_flags(config: dict[str, Any], runs_dir: Path) -> dict[str, Any]:
 RERUN = """
 import dataclasses, importlib, json, sys
 saved = json.loads(open(sys.argv[1], encoding="utf-8").read())
+if saved["code"] is not None:  # before the working directory, which "python -c" puts first
+    sys.path.insert(0, saved["code"])
 module = importlib.import_module(saved["module"])
 names = {f.name for f in dataclasses.fields(module.Args)}
 flags = {k: v for k, v in saved["flags"].items() if k in names}
@@ -151,7 +153,7 @@ flags["env_kwargs"] = tuple(flags["env_kwargs"])
 module.main(module.Args(**flags))
 """
 """The rerun's own process: the agent's Args from the config's fields that this code knows, so
-that it runs with the code of another checkout too (``--code``)."""
+that it runs with the code of another checkout too (``--code``, first on ``sys.path``)."""
 
 
 def _read_new(path: Path, offset: int) -> tuple[list[dict], int]:
@@ -189,7 +191,14 @@ def verify(
         flags = rerun_flags(config, Path(tmp))
         flags_file = Path(tmp) / "rerun.json"
         flags_file.write_text(
-            json.dumps({"module": AGENTS[config["algo"]], "flags": flags}), encoding="utf-8"
+            json.dumps(
+                {
+                    "module": AGENTS[config["algo"]],
+                    "flags": flags,
+                    "code": None if code is None else str(Path(code).resolve()),
+                }
+            ),
+            encoding="utf-8",
         )
         env = dict(os.environ)
         if code is not None:

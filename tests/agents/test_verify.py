@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import gzip
 import json
+import shutil
+from pathlib import Path
 
 import pytest
 
@@ -12,6 +14,8 @@ from rc_agents import provenance, rc_sac, rc_td3
 from rc_agents.experiments import verify
 from tests.agents.crashing import Crash, crash_after
 from tests.agents.toy_envs import PENDULUM
+
+ROOT = Path(__file__).resolve().parents[2]
 
 CPUINFO = """processor\t: 0
 vendor_id\t: GenuineIntel
@@ -136,3 +140,22 @@ def test_runs_record_their_platform_and_a_resume_elsewhere_says_so(tmp_path, mon
     )
     config = json.loads((tmp_path / "run" / "config.json").read_text())
     assert config["resumed_on"] == [{"step": 450, "platform": other}]
+
+
+def test_code_reruns_with_the_other_checkout_from_the_repository_root(tmp_path, monkeypatch):
+    """``--code DIR`` wins over the working directory, which ``python -c`` puts first on sys.path:
+    from the repository root (where the docs run verify) the rerun must still import DIR's code."""
+    run = small_run(rc_td3, tmp_path / "runs")
+    checkout = tmp_path / "checkout"
+    for package in ("rc_agents", "rc_envs"):
+        shutil.copytree(
+            ROOT / package, checkout / package, ignore=shutil.ignore_patterns("__pycache__")
+        )
+    marker = tmp_path / "imported-from"
+    init = checkout / "rc_agents" / "__init__.py"
+    init.write_text(
+        init.read_text() + f"\nimport pathlib\npathlib.Path({str(marker)!r}).write_text(__file__)\n"
+    )
+    monkeypatch.chdir(ROOT)
+    assert verify.verify(run, steps=450, code=checkout, poll_s=0.05) is None
+    assert marker.read_text() == str(checkout / "rc_agents" / "__init__.py")
