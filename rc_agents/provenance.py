@@ -3,12 +3,15 @@
 A seed is bit-identical only on the same platform (docs/agents.md, "Reproducibility"): the gradient
 updates run MKL / oneDNN kernels chosen by CPU vendor and instruction set, and numpy dispatches its
 float64 ``sin``, ``cos``, ``exp``, ``log``, ``arctan2`` and ``power`` loops to AVX2 or AVX-512
-implementations that can round differently. :func:`platform_record` is what a reader needs to know
+implementations that can round differently; OpenBLAS (numpy's ``@``) picks its kernel by CPU too.
+Environment variables override these choices (:data:`KERNEL_ENV`; some machines set
+``OPENBLAS_CORETYPE`` for every process). :func:`platform_record` is what a reader needs to know
 whether a rerun can match a published run bit for bit.
 """
 
 from __future__ import annotations
 
+import os
 import platform
 import sys
 from pathlib import Path
@@ -19,6 +22,16 @@ import torch
 
 ISA_FLAGS = ("avx", "avx2", "fma", "avx512f", "avx512dq", "avx512vl")
 """/proc/cpuinfo flags that change which kernels torch and numpy run."""
+
+KERNEL_ENV = (
+    "OPENBLAS_CORETYPE",
+    "NPY_DISABLE_CPU_FEATURES",
+    "NPY_ENABLE_CPU_FEATURES",
+    "MKL_CBWR",
+    "MKL_ENABLE_INSTRUCTIONS",
+    "ATEN_CPU_CAPABILITY",
+)
+"""Environment variables that override the kernels OpenBLAS, numpy, MKL and torch pick."""
 
 
 def cpu_model(cpuinfo: str) -> str:
@@ -55,7 +68,8 @@ def _version(module: str) -> str | None:
 
 
 def platform_record() -> dict[str, Any]:
-    """The CPU, its instruction-set flags and the versions of the numeric stack, as a JSON dict."""
+    """The CPU, its instruction-set flags, the versions of the numeric stack and the
+    :data:`KERNEL_ENV` variables that are set, as a JSON dict."""
     cpuinfo = _read_cpuinfo()
     return {
         "cpu": cpu_model(cpuinfo),
@@ -66,6 +80,7 @@ def platform_record() -> dict[str, Any]:
         "mujoco": _version("mujoco"),
         "python": platform.python_version(),
         "os": sys.platform,
+        "kernel_env": {name: os.environ[name] for name in KERNEL_ENV if name in os.environ},
     }
 
 

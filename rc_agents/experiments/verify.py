@@ -264,9 +264,11 @@ def main(args: VerifyArgs) -> int:
 def _platform_line(record: dict[str, Any] | None) -> str:
     if record is None:
         return "(not recorded: the run predates platform records)"
+    kernel_env = " ".join(f"{k}={v}" for k, v in record.get("kernel_env", {}).items())
     return (
         f"{record['cpu']} [{' '.join(record['isa'])}], torch {record['torch']} "
         f"({record['torch_cpu_capability']}), numpy {record['numpy']}, mujoco {record['mujoco']}"
+        + (f", {kernel_env}" if kernel_env else "")
     )
 
 

@@ -159,3 +159,19 @@ def test_code_reruns_with_the_other_checkout_from_the_repository_root(tmp_path, 
     monkeypatch.chdir(ROOT)
     assert verify.verify(run, steps=450, code=checkout, poll_s=0.05) is None
     assert marker.read_text() == str(checkout / "rc_agents" / "__init__.py")
+
+
+def test_the_platform_records_the_kernel_overrides_that_are_set(monkeypatch):
+    for name in provenance.KERNEL_ENV:
+        monkeypatch.delenv(name, raising=False)
+    assert provenance.platform_record()["kernel_env"] == {}
+    monkeypatch.setenv("OPENBLAS_CORETYPE", "Haswell")
+    monkeypatch.setenv("NPY_DISABLE_CPU_FEATURES", "X86_V4")
+    record = provenance.platform_record()
+    assert record["kernel_env"] == {
+        "OPENBLAS_CORETYPE": "Haswell",
+        "NPY_DISABLE_CPU_FEATURES": "X86_V4",
+    }
+    assert verify._platform_line(record).endswith(
+        "OPENBLAS_CORETYPE=Haswell NPY_DISABLE_CPU_FEATURES=X86_V4"
+    )
