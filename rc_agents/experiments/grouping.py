@@ -358,9 +358,27 @@ class Labels:
         ``switch_threshold=-30.0`` or ``switch_rule=scale-free, switch_fraction=0.05``."""
         return self._label(group, [k for k in RC_KEYS if k in group.settings])
 
+    def phases(self, group: Group) -> list[str]:
+        """How the group's phases differ from the paper's: ``base r_gpv`` (phase 0 on another
+        subset than the env's default), ``ramp 100k`` (a ramped transition)."""
+        s, out = group.settings, []
+        subset = s.get("env_kwargs.base_terms")
+        default = env_kwarg_defaults(group.env_id).get("base_terms")
+        if (
+            "env_kwargs.base_terms" in self.varying
+            and isinstance(subset, str)
+            and subset != default
+        ):
+            out.append(f"base r_{subset}")
+        if s.get("transition", "hard") == "ramp":
+            out.append(f"ramp {_fraction(s.get('ramp_steps'), None)}")
+        return out
+
     def row(self, group: Group) -> str:
-        """The task, with the context and switch rule in brackets where they differ."""
-        extra = "; ".join(x for x in (self.context(group), self.switch_rule(group)) if x)
+        """The task, with the context, the phases and the switch rule in brackets where they
+        differ (``MobileRobot (ramp 100k)``)."""
+        parts = [self.context(group), *self.phases(group), self.switch_rule(group)]
+        extra = "; ".join(x for x in parts if x)
         return f"{group.task} ({extra})" if extra else group.task
 
     def variant(self, group: Group) -> str:
@@ -379,16 +397,7 @@ class Labels:
             name += f" static {_fraction(step, total)}"
         elif group.curriculum != "auto":
             name += f" {group.curriculum}"
-        subset = s.get("env_kwargs.base_terms")
-        default = env_kwarg_defaults(group.env_id).get("base_terms")
-        if (
-            "env_kwargs.base_terms" in self.varying
-            and isinstance(subset, str)
-            and subset != default
-        ):
-            name += f", base r_{subset}"  # an RC run on another base than the env's default
-        if s.get("transition", "hard") == "ramp":
-            name += f", ramp {_fraction(s.get('ramp_steps'), None)}"
+        name += "".join(f", {phase}" for phase in self.phases(group))
         if s.get("reset_on_switch", "none") != "none":
             name += f", reset {s['reset_on_switch']}"
         extra = self.switch_rule(group)

@@ -381,6 +381,18 @@ def test_switch_table_marks_seeds_that_switched(tmp_path):
     assert tables.switch_mark(2, 4) == " †" and tables.switch_mark(4, 4) == ""
 
 
+def test_switch_table_keeps_a_ramped_transition_apart_from_the_hard_switch(tmp_path):
+    """A ramp acts only after the switch, yet it is another configuration: its switch steps get a
+    row of their own (before, the two groups shared a row key and one of them was dropped)."""
+    for seed, (hard, ramp) in enumerate([(100_000, 180_000), (120_000, 200_000)], 1):
+        write_run(tmp_path, f"hard{seed}", seed=seed, switched_at=hard)
+        write_run(tmp_path, f"ramp{seed}", seed=seed, switched_at=ramp, transition="ramp",
+                  ramp_steps=100_000)  # fmt: skip
+    table = tables.switch_table(grouping.group_runs(grouping.load_runs(tmp_path)))
+    assert row_of(table, "finger-spin")[1] == "110 ± 14"
+    assert row_of(table, "finger-spin (ramp 100k)")[1] == "190 ± 14"
+
+
 def test_normalisation_bounds_from_the_spec():
     dmc, robot = scores.recorded_bounds(DMC_SPEC), scores.recorded_bounds(ROBOT_SPEC)
     assert scores.return_bounds(DMC_SPEC, dmc, 1000) == (-1000.0, 1000.0)
