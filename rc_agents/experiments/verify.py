@@ -17,7 +17,6 @@ Bit-identity holds only on the platform the run was made on (docs/agents.md, "Re
 from __future__ import annotations
 
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -200,11 +199,8 @@ def verify(
             ),
             encoding="utf-8",
         )
-        env = dict(os.environ)
-        if code is not None:
-            env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(code), env.get("PYTHONPATH")]))
         process = subprocess.Popen(
-            [sys.executable, "-c", RERUN, str(flags_file)], stdout=subprocess.DEVNULL, env=env
+            [sys.executable, "-c", RERUN, str(flags_file)], stdout=subprocess.DEVNULL
         )
         metrics, offset, rerun = Path(tmp) / "rerun" / "metrics.jsonl", 0, []
         bar = tqdm(total=steps, unit="step", disable=not progress, desc="rerun", leave=False)
