@@ -374,11 +374,15 @@ class Labels:
             out.append(f"ramp {_fraction(s.get('ramp_steps'), None)}")
         return out
 
-    def row(self, group: Group) -> str:
-        """The task, with the context, the phases and the switch rule in brackets where they
-        differ (``MobileRobot (ramp 100k)``)."""
+    def qualifier(self, group: Group) -> str:
+        """The context, the phases and the switch rule where they differ, ``; ``-joined (empty
+        for a group with the shared settings and the paper's phases), e.g. ``ramp 100k``."""
         parts = [self.context(group), *self.phases(group), self.switch_rule(group)]
-        extra = "; ".join(x for x in parts if x)
+        return "; ".join(x for x in parts if x)
+
+    def row(self, group: Group) -> str:
+        """The task, with its :meth:`qualifier` in brackets (``MobileRobot (ramp 100k)``)."""
+        extra = self.qualifier(group)
         return f"{group.task} ({extra})" if extra else group.task
 
     def variant(self, group: Group) -> str:

@@ -296,13 +296,12 @@ def group_text(groups: list[Group], group: str) -> str:
 
 
 def robot_switch_rows(labels: Labels, algo: str) -> list[list[str]]:
-    """The auto switch step of an algo's RC groups pooled over w_c (per differing settings and
-    phases), with the paper's robot value beside it."""
+    """The auto switch step of an algo's RC groups pooled over w_c (per :meth:`Labels.qualifier`:
+    differing settings, phases and switch rule), with the paper's robot value beside it."""
     by_context: dict[str, list[float]] = defaultdict(list)
     for g in labels.groups:
         if g.is_rc:
-            context = "; ".join(x for x in (labels.context(g), *labels.phases(g)) if x)
-            by_context[context] += [s / 1000 for s in g.switch_steps()]
+            by_context[labels.qualifier(g)] += [s / 1000 for s in g.switch_steps()]
     paper = paper_results.ROBOT_SWITCH_STEPS_K.get(algo)
     rows = []
     for context, steps in sorted(by_context.items()):
