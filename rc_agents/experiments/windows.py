@@ -3,18 +3,22 @@
     python -m rc_agents.experiments.windows runs/<name> [runs/<name> ...]
     python -m rc_agents.experiments.windows docs/results/runs/*MobileRobot*wc1* \
         --show goal+0.25*progress success --label curriculum seed --switch
+    python -m rc_agents.experiments.windows docs/results/runs/*walker-run*auto* \
+        --from-switch --start -10000 --stop 50000 --width 10000 --show base action fit_loss
 
 Each episode record of a run's metrics log belongs to the window ``(w, w + width]`` its last step
-falls in. The output is one markdown table: a row per run (labelled by ``--label``, config keys),
-a column per window, and in each cell the mean over the window's episodes of every ``--show``
-quantity, joined by " / " ("–" for a window without episodes). Quantities:
+falls in (``w`` from ``--start`` to ``--stop``; with ``--from-switch`` counted from the run's own
+switch step). The output is one markdown table: a row per run (labelled by ``--label``, config
+keys), a column per window, and in each cell the mean over the window's episodes of every
+``--show`` quantity, joined by " / " ("–" for a window without episodes). Quantities:
 
 - ``return``, ``report``, ``base``, ``length``: the episode return at the training ``w_c``, at the
   spec's report weight, the base return r_b, the episode length;
 - ``success``: the share of episodes with ``is_success``; ``outcome=<name>``: the share that ended
   with that outcome (the robot's ``goal``, ``collision``, ``timeout``);
 - a term name (its episode sum, e.g. ``action``), or a linear combination of term sums such as
-  ``goal+0.25*progress`` (the robot's r_gp whatever the run's own base reward).
+  ``goal+0.25*progress`` (the robot's r_gp whatever the run's own base reward);
+- ``fit_loss``: the mean fit loss J of the window's curriculum checks (the iteration records).
 
 ``--switch`` adds the step of the run's switch and the first check whose fit loss was below the
 auto rule's threshold (both in k steps). It reads unfinished runs too: a run still training shows
@@ -35,11 +39,13 @@ import tyro
 
 from rc_agents.runlog import read_metrics
 
-Episode = dict[str, Any]
+Record = dict[str, Any]
+Mean = Callable[[list[Record], list[Record]], float | None]
+"""a window's episodes and checks -> the mean of one quantity (None: no value)."""
 
 NAMED = {"return": "return", "report": "return_report", "base": "return_base", "length": "length"}
 SHARES = ("success", "outcome=")  # quantities printed as shares (two decimals)
-TERM = re.compile(r"\s*(?:([0-9.eE+-]+)\s*\*\s*)?([A-Za-z_][A-Za-z0-9_]*)\s*")
+TERM = re.compile(r"\s*(?:([0-9.eE-]+)\s*\*\s*)?([A-Za-z_][A-Za-z0-9_]*)\s*")
 
 
 @dataclass
@@ -54,32 +60,99 @@ class WindowsArgs:
     """the quantities of each cell (see the module docstring)."""
     width: int = 50_000
     """training steps per window."""
+    start: int = 0
+    """the first window's first step (negative with --from-switch: before the switch)."""
+    stop: int | None = None
+    """where the last window ends (default: the longest run's budget, from its switch with
+    --from-switch)."""
+    from_switch: bool = False
+    """count steps from each run's own switch step (every run must have switched)."""
     label: list[str] = field(default_factory=lambda: ["name"])
     """config keys that label a row (``name``: the run folder; ``env_kwargs.base_terms``, ...)."""
     switch: bool = False
     """add the switch step and the first check below the threshold."""
 
 
-def quantity(name: str, terms: Sequence[str]) -> Callable[[list[Episode]], float | None]:
-    """The function that turns a window's episodes into the mean of quantity ``name``.
+@dataclass(frozen=True)
+class RunLog:
+    """What the table reads of one run."""
 
-    Raises ``ValueError`` naming the quantity when it is none of the module docstring's kinds or
-    names a term the run does not have (``terms``).
+    path: Path
+    config: dict[str, Any]
+    episodes: list[Record]
+    checks: list[Record]
+    """the iteration records: one curriculum check each."""
+
+    @property
+    def total(self) -> int:
+        """The run's budget (the last episode's step for a config without one)."""
+        last = max((e["step"] for e in self.episodes), default=0)
+        return int(self.config.get("total_timesteps") or last)
+
+    @property
+    def switch_step(self) -> int | None:
+        """The step at which the run switched to phase 1 (None: it did not)."""
+        return next(
+            (r["switch_step"] for r in self.checks if r.get("switch_step") is not None), None
+        )
+
+    @property
+    def first_below(self) -> int | None:
+        """The step of the run's first check below its auto threshold (None: none)."""
+        return next((r["step"] for r in self.checks if (r.get("below") or 0) >= 1), None)
+
+    def label(self, key: str) -> str | None:
+        """Config key ``key`` as text (``a.b``: key ``b`` of dict ``a``; ``name``: the folder);
+        None where the run's config does not set it."""
+        if key == "name":
+            return self.path.name
+        value: Any = self.config
+        for part in key.split("."):
+            if not isinstance(value, dict) or part not in value:
+                return None
+            value = value[part]
+        return str(value)
+
+
+def read_run(path: str | Path) -> RunLog:
+    """The run in ``path``; ``ValueError`` naming the folder when it is not one."""
+    path = Path(path)
+    if not (path / "config.json").exists():
+        raise ValueError(f"{path} is not a run directory (no config.json)")
+    config = json.loads((path / "config.json").read_text(encoding="utf-8"))
+    try:
+        records = read_metrics(path)
+    except FileNotFoundError as e:
+        raise ValueError(str(e)) from None
+    episodes = [r for r in records if r.get("kind") == "episode"]
+    checks = [r for r in records if r.get("kind") == "iteration"]
+    return RunLog(path, config, episodes, checks)
+
+
+def quantity(name: str, terms: Sequence[str]) -> Mean:
+    """The mean of quantity ``name`` over a window (see the module docstring).
+
+    Raises ``ValueError`` naming the quantity when it is none of the known kinds or names a term
+    the run does not have (``terms``).
     """
     if name in NAMED:
         key = NAMED[name]
-        return lambda episodes: _mean([e[key] for e in episodes if e.get(key) is not None])
+        return lambda episodes, _: _mean([e[key] for e in episodes if e.get(key) is not None])
+    if name == "fit_loss":
+        return lambda _, checks: _mean(
+            [c["fit_loss"] for c in checks if c.get("fit_loss") is not None]
+        )
     if name == "success":
-        return lambda episodes: _mean(
+        return lambda episodes, _: _mean(
             [float(e["is_success"]) for e in episodes if "is_success" in e]
         )
     if name.startswith("outcome="):
         outcome = name.removeprefix("outcome=")
-        return lambda episodes: _mean(
+        return lambda episodes, _: _mean(
             [float(e["outcome"] == outcome) for e in episodes if "outcome" in e]
         )
     weights = _linear_combination(name, terms)
-    return lambda episodes: _mean(
+    return lambda episodes, _: _mean(
         [sum(w * e[f"term/{t}"] for t, w in weights.items()) for e in episodes]
     )
 
@@ -91,18 +164,17 @@ def _linear_combination(text: str, terms: Sequence[str]) -> dict[str, float]:
         match = TERM.fullmatch(part)
         if match is None:
             raise ValueError(
-                f"--show {text!r}: not return, report, base, length, success, outcome=<name>, a "
-                "term name or a sum of [coefficient*]term"
+                f"--show {text!r}: not return, report, base, length, success, outcome=<name>, "
+                "fit_loss, a term name or a sum of [coefficient*]term"
             )
         coefficient, term = match.groups()
         if term not in terms:
             raise ValueError(f"--show {text!r}: the run has no term {term!r} (its terms: {terms})")
         try:
-            weights[term] = weights.get(term, 0.0) + (
-                1.0 if coefficient is None else float(coefficient)
-            )
+            weight = 1.0 if coefficient is None else float(coefficient)
         except ValueError:
             raise ValueError(f"--show {text!r}: {coefficient!r} is not a number") from None
+        weights[term] = weights.get(term, 0.0) + weight
     return weights
 
 
@@ -112,6 +184,10 @@ def _mean(values: list[float]) -> float | None:
 
 def _k(step: int | None) -> str:
     return "–" if step is None else f"{step / 1000:g}k"
+
+
+def _steps(step: int) -> str:
+    return f"{step / 1000:g}".replace("-", "−")
 
 
 def _cell(values: list[float | None], names: Sequence[str]) -> str:
@@ -124,77 +200,75 @@ def _cell(values: list[float | None], names: Sequence[str]) -> str:
     return " / ".join(shown)
 
 
-def _config_value(config: dict[str, Any], key: str, run_dir: Path) -> str | None:
-    """The value of config key ``key`` (``a.b``: key ``b`` of dict ``a``) as text; None: not set."""
-    if key == "name":
-        return run_dir.name
-    value: Any = config
-    for part in key.split("."):
-        if not isinstance(value, dict) or part not in value:
-            return None
-        value = value[part]
-    return str(value)
-
-
-def switch_steps(iterations: list[dict[str, Any]]) -> tuple[int | None, int | None]:
-    """The step of the run's switch and of its first check below the auto threshold (None: none)."""
-    switch = next((r["switch_step"] for r in iterations if r.get("switch_step") is not None), None)
-    first_below = next((r["step"] for r in iterations if (r.get("below") or 0) >= 1), None)
-    return switch, first_below
+def _check_args(args: WindowsArgs) -> None:
+    if not args.runs:
+        raise ValueError("name one or more run directories")
+    for name in ("width", "start") + (("stop",) if args.stop is not None else ()):
+        value = getattr(args, name)
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ValueError(f"--{name} must be an integer, got {value!r}")
+    if args.width < 1:
+        raise ValueError(f"--width must be positive, got {args.width}")
+    if args.start < 0 and not args.from_switch:
+        raise ValueError(f"--start {args.start} is before the run's first step: use --start >= 0")
+    if args.stop is not None and args.stop <= args.start:
+        raise ValueError(f"--stop {args.stop} must lie after --start {args.start}")
+    if not args.show:
+        raise ValueError("--show needs one or more quantities")
 
 
 def window_table(args: WindowsArgs) -> str:
-    """The markdown table of ``args`` (see the module docstring)."""
-    if not args.runs:
-        raise ValueError("name one or more run directories")
-    if isinstance(args.width, bool) or not isinstance(args.width, int) or args.width < 1:
-        raise ValueError(f"--width must be a positive integer, got {args.width!r}")
-    if not args.show:
-        raise ValueError("--show needs one or more quantities")
-    rows = []
-    for run in args.runs:
-        run_dir = Path(run)
-        config_path = run_dir / "config.json"
-        if not config_path.exists():
-            raise ValueError(f"{run_dir} is not a run directory (no config.json)")
-        config = json.loads(config_path.read_text(encoding="utf-8"))
-        terms = list((config.get("reward_spec") or {}).get("terms", []))
-        means = [quantity(name, terms) for name in args.show]
-        try:
-            records = read_metrics(run_dir)
-        except FileNotFoundError as e:
-            raise ValueError(str(e)) from None
-        episodes = [r for r in records if r.get("kind") == "episode"]
-        total = int(config.get("total_timesteps") or max((e["step"] for e in episodes), default=0))
-        labels = [_config_value(config, key, run_dir) for key in args.label]
-        iterations = [r for r in records if r.get("kind") == "iteration"]
-        rows.append((labels, episodes, total, means, iterations))
+    """The markdown table of ``args`` (see the module docstring); ``ValueError`` on bad input."""
+    _check_args(args)
+    runs = [read_run(path) for path in args.runs]
+    means = [
+        [
+            quantity(name, (run.config.get("reward_spec") or {}).get("terms", []))
+            for name in args.show
+        ]
+        for run in runs
+    ]
+    labels = [[run.label(key) for key in args.label] for run in runs]
     for i, key in enumerate(args.label):
-        if all(row[0][i] is None for row in rows):
+        if all(row[i] is None for row in labels):
             raise ValueError(f"--label {key!r}: no run's config.json has that key")
-    total = max(row[2] for row in rows)
-    starts = range(0, total, args.width)
+    offsets = [0] * len(runs)
+    if args.from_switch:
+        unswitched = [str(run.path) for run in runs if run.switch_step is None]
+        if unswitched:
+            raise ValueError(f"--from-switch: these runs did not switch: {', '.join(unswitched)}")
+        offsets = [run.switch_step for run in runs]
+    stop = args.stop
+    if stop is None:
+        stop = max(run.total - offset for run, offset in zip(runs, offsets, strict=True))
+    starts = range(args.start, stop, args.width)
+
     header = [*args.label]
     if args.switch:
         header += ["switch", "first J < Γ"]
-    header += [f"{w / 1000:g}–{min(w + args.width, total) / 1000:g}k" for w in starts]
+    header += [f"{_steps(w)}–{_steps(min(w + args.width, stop))}k" for w in starts]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    for labels, episodes, _, means, iterations in rows:
-        cells = ["–" if label is None else label for label in labels]
+    for run, offset, row_means, row_labels in zip(runs, offsets, means, labels, strict=True):
+        cells = ["–" if label is None else label for label in row_labels]
         if args.switch:
-            cells += [_k(step) for step in switch_steps(iterations)]
+            cells += [_k(run.switch_step), _k(run.first_below)]
         for w in starts:
-            window = [e for e in episodes if w < e["step"] <= w + args.width]
-            cells.append(_cell([mean(window) for mean in means], args.show))
+            low, high = offset + w, offset + w + args.width
+            episodes = [e for e in run.episodes if low < e["step"] <= high]
+            checks = [c for c in run.checks if low < c["step"] <= high]
+            cells.append(_cell([mean(episodes, checks) for mean in row_means], args.show))
         lines.append("| " + " | ".join(cells) + " |")
+    over = "the episodes (fit_loss: the checks)" if "fit_loss" in args.show else "the episodes"
+    since = " from each run's switch" if args.from_switch else ""
     caption = (
-        f"Cells: {' / '.join(args.show)}, means over the episodes that ended in each window of "
-        f"{args.width / 1000:g}k steps."
+        f"Cells: {' / '.join(args.show)}, means over {over} that ended in each window of "
+        f"{args.width / 1000:g}k steps{since}."
     )
     return "\n".join([*lines, "", caption])
 
 
 def main(args: WindowsArgs) -> None:
+    """Print the table; bad flags or folders exit with one line naming the problem."""
     try:
         print(window_table(args))
     except ValueError as e:

@@ -90,6 +90,31 @@ def test_labels_switch_columns_and_runs_of_different_length(tmp_path):
     assert lines[3] == "| – | 2 | – | – | 0.5 | – | – |"  # b has no base_terms and ended at 100
 
 
+def test_windows_from_each_runs_switch_with_the_fit_loss_of_its_checks(tmp_path):
+    def checks(switch):
+        return [
+            {"step": s, "iteration": s // 100, "below": 0, "fit_loss": -s / 100,
+             "switch_step": switch if s >= switch else None}
+            for s in range(100, 700, 100)
+        ]  # fmt: skip
+
+    early = write_run(tmp_path, "early", [episode(150, progress=4.0), episode(350, progress=8.0)],
+                      iterations=checks(200), total=600)  # fmt: skip
+    late = write_run(tmp_path, "late", [episode(350, progress=12.0)], iterations=checks(400),
+                     total=600)  # fmt: skip
+    args = WindowsArgs(runs=[str(early), str(late)], from_switch=True, start=-200, stop=200,
+                       width=200, show=["base", "fit_loss"])  # fmt: skip
+    lines = window_table(args).splitlines()
+    assert lines[0] == "| name | −0.2–0k | 0–0.2k |"
+    # early: (0, 200] before its switch at 200, (200, 400] after; late: (200, 400], (400, 600]
+    assert lines[2] == "| early | 1.0 / -1.5 | 2.0 / -3.5 |"
+    assert lines[3] == "| late | 3.0 / -3.5 | – / -5.5 |"
+    assert "(fit_loss: the checks)" in lines[-1] and "from each run's switch" in lines[-1]
+    off = write_run(tmp_path, "off", [episode(10)], curriculum="off")
+    with pytest.raises(ValueError, match="these runs did not switch: .*off"):
+        window_table(WindowsArgs(runs=[str(early), str(off)], from_switch=True))
+
+
 @pytest.mark.parametrize(
     "kwargs, message",
     [
@@ -97,7 +122,10 @@ def test_labels_switch_columns_and_runs_of_different_length(tmp_path):
         ({"show": ["2*"]}, "not return, report"),
         ({"show": ["1e*goal"]}, "'1e' is not a number"),
         ({"show": []}, "one or more quantities"),
-        ({"width": 0}, "--width must be a positive integer"),
+        ({"width": 0}, "--width must be positive"),
+        ({"width": 2.5}, "--width must be an integer"),
+        ({"start": -100}, "before the run's first step"),
+        ({"start": 100, "stop": 100}, "--stop 100 must lie after --start 100"),
         ({"label": ["switch_rule"]}, "no run's config.json has that key"),
         ({"runs": []}, "name one or more run directories"),
     ],
