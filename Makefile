@@ -43,11 +43,11 @@ mutants: venv
 	$(PY) scripts/mutants.py
 
 # The published results: tables, figures and report.md from the committed runs in docs/results/runs
-# and docs/results/highway/runs. tests/test_results.py reads these commands and checks that they
-# regenerate the committed tables.
+# and docs/results/highway/runs, the tables each README quotes brought up to date. tests/test_results.py
+# reads these commands and checks that they regenerate the committed tables.
 results: venv
-	$(PY) -m rc_agents.experiments.report docs/results/runs --out docs/results
-	$(PY) -m rc_agents.experiments.report docs/results/highway/runs --out docs/results/highway --window 10000
+	$(PY) -m rc_agents.experiments.report docs/results/runs --out docs/results --quote-in docs/results/README.md
+	$(PY) -m rc_agents.experiments.report docs/results/highway/runs --out docs/results/highway --window 10000 --quote-in docs/results/highway/README.md
 
 lint: venv
 	$(VENV)/bin/ruff format --check .

@@ -57,7 +57,7 @@ def test_published_runs_have_config_summary_and_metrics_only(folder):
 def test_committed_tables_regenerate_byte_for_byte(folder, tmp_path):
     root, command = folder
     args = dataclasses.replace(
-        command, runs=str(ROOT / command.runs), out=str(tmp_path), figures=False
+        command, runs=str(ROOT / command.runs), out=str(tmp_path), figures=False, quote_in=None
     )
     report.main(args)
     committed = sorted(p.name for p in (root / "tables").glob("*.md"))

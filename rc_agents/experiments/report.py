@@ -63,6 +63,9 @@ class ReportArgs:
     window: int | None = None
     """recompute every run's last-window means over this many final steps from its metrics
     (default: its summary.json, the last 50k steps unless the run set --summary-window)."""
+    quote_in: str | None = None
+    """a page that quotes the tables (docs/results/README.md): each table body that it quotes as
+    --out held it before this run is replaced by the new body; a table it does not quote is named."""
 
 
 TABLES = (
@@ -101,6 +104,29 @@ def build_tables(groups: list[Group], args: ReportArgs) -> dict[str, str]:
     return {k: v for k, v in out.items() if v is not None}
 
 
+def _body(table_file: str) -> str:
+    """A table file's text without its ``# Title`` line: what a page quotes."""
+    return table_file.split("\n", 2)[2].strip()
+
+
+def requote(page: Path, previous: dict[str, str], written: dict[str, str]) -> None:
+    """Replace in ``page`` each table body quoted as ``previous`` held it by its body in
+    ``written``; print the tables the page does not quote (new ones: to quote by hand)."""
+    text = page.read_text(encoding="utf-8")
+    updated, unquoted = text, []
+    for name, table in written.items():
+        old, new = previous.get(name), table.strip()
+        if old is not None and old in updated:
+            updated = updated.replace(old, new)
+        elif new not in updated:
+            unquoted.append(f"tables/{name}.md")
+    if updated != text:
+        page.write_text(updated, encoding="utf-8")
+        print(f"requoted the changed tables in {page}")
+    if unquoted:
+        print(f"note: {page} does not quote {', '.join(unquoted)}: quote them by hand")
+
+
 def main(args: ReportArgs) -> dict[str, str]:
     """Write the tables, figures and report.md; returns the tables by name."""
     runs_dir = Path(args.runs or args.runs_dir or "runs")
@@ -115,6 +141,7 @@ def main(args: ReportArgs) -> dict[str, str]:
         raise SystemExit(f"error: {e}") from None
     out = Path(args.out)
     (out / "tables").mkdir(parents=True, exist_ok=True)
+    previous = {p.stem: _body(p.read_text(encoding="utf-8")) for p in (out / "tables").glob("*.md")}
     written = build_tables(groups, args)
     for name, text in written.items():
         (out / "tables" / f"{name}.md").write_text(f"# {TITLES[name]}\n\n{text}", encoding="utf-8")
@@ -131,6 +158,8 @@ def main(args: ReportArgs) -> dict[str, str]:
         doc.append("## Figures\n")
         doc += [f"![{p.stem}](figures/{p.name})\n" for p in figure_paths]
     (out / "report.md").write_text("\n".join(doc), encoding="utf-8")
+    if args.quote_in is not None:
+        requote(Path(args.quote_in), previous, written)
     print(f"{len(runs)} runs in {len(groups)} configurations from {runs_dir}")
     print(f"wrote {out / 'report.md'}, tables: {', '.join(written)}")
     if figure_paths:

@@ -515,6 +515,24 @@ def test_tables_are_reproducible_byte_for_byte(tmp_path):
     assert outputs[0] == outputs[1] and len(outputs[0]) >= 4
 
 
+def test_quote_in_replaces_the_quoted_tables_with_their_new_bodies(tmp_path, capsys):
+    runs, out = tmp_path / "runs", tmp_path / "out"
+    dmc_pair(runs, "finger-spin", 1.0, base=[-80, -70], rc=[500, 520], total=60_000)
+    first = report.main(report.ReportArgs(runs=str(runs), out=str(out), figures=False))
+    page = tmp_path / "README.md"
+    page.write_text(f"# Results\n\nOurs:\n\n{first['td3_dm']}\n\nText after.\n")
+    dmc_pair(runs, "walker-run", 1.0, base=[-60, -50], rc=[200, 150], total=60_000)
+    capsys.readouterr()
+    second = report.main(report.ReportArgs(runs=str(runs), out=str(out), figures=False,
+                                           quote_in=str(page)))  # fmt: skip
+    assert second["td3_dm"] != first["td3_dm"] and "walker-run" in second["td3_dm"]
+    assert page.read_text() == f"# Results\n\nOurs:\n\n{second['td3_dm']}\n\nText after.\n"
+    stdout = capsys.readouterr().out
+    assert f"requoted the changed tables in {page}" in stdout
+    assert "does not quote tables/switch_steps.md" in stdout  # never quoted: named, not added
+    assert "tables/td3_dm.md" not in stdout.split("does not quote", 1)[1]
+
+
 def test_aggregate_iqm_and_probability_of_improvement(tmp_path):
     pytest.importorskip("rliable")
     from rliable import metrics
