@@ -108,6 +108,15 @@ MUTANTS = [
     Mutant("scale-free margin from V+ alone", "rc_agents/curriculum.py",
            "return float(fraction) * (high - low)", "return float(fraction) * high",
            "tests/agents/test_session.py::test_auto_without_a_paper_threshold_takes_the_scale_free_rule_from_the_bounds tests/agents/test_switch_replay.py"),
+    Mutant("windows count an episode in the window it closes and the next", "rc_agents/experiments/windows.py",
+           'episodes = [e for e in run.episodes if low < e["step"] <= high]', 'episodes = [e for e in run.episodes if low <= e["step"] <= high]',
+           "tests/agents/test_windows.py"),
+    Mutant("windows ignore each run's switch", "rc_agents/experiments/windows.py",
+           "offsets = [run.switch_step for run in runs]", "offsets = [0 for run in runs]",
+           "tests/agents/test_windows.py"),
+    Mutant("report --quote-in leaves the page as it was", "rc_agents/experiments/report.py",
+           "updated = updated.replace(old, new)", "updated = updated",
+           "tests/agents/test_report.py::test_quote_in_replaces_the_quoted_tables_with_their_new_bodies"),
 ]
 # fmt: on
 
