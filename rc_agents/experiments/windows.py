@@ -253,7 +253,7 @@ def window_table(args: WindowsArgs) -> str:
         if args.switch:
             cells += [_k(run.switch_step), _k(run.first_below)]
         for w in starts:
-            low, high = offset + w, offset + w + args.width
+            low, high = offset + w, offset + min(w + args.width, stop)
             episodes = [e for e in run.episodes if low < e["step"] <= high]
             checks = [c for c in run.checks if low < c["step"] <= high]
             cells.append(_cell([mean(episodes, checks) for mean in row_means], args.show))

@@ -60,6 +60,10 @@ def test_cells_are_the_means_of_the_episodes_that_ended_in_each_window(tmp_path)
     # r_gp (1 + 100) / 2; one success in two; no timeout
     assert lines[2] == "| r1 | 50.5 / 0.50 / 0.00 | 2.0 / 0.00 / 1.00 | 100.5 / 1.00 / 0.00 |"
     assert "goal+0.25*progress / success / outcome=timeout" in lines[-1]
+    # --stop ends the last window, however wide the others are
+    clipped = window_table(WindowsArgs(runs=[str(run)], width=200, stop=240, show=["report"]))
+    assert clipped.splitlines()[0] == "| name | 0–0.2k | 0.2–0.24k |"
+    assert clipped.splitlines()[2] == "| r1 | 33.3 | – |"  # the episode at 250 is past --stop
 
 
 def test_labels_switch_columns_and_runs_of_different_length(tmp_path):
