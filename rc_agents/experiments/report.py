@@ -141,7 +141,9 @@ def main(args: ReportArgs) -> dict[str, str]:
         raise SystemExit(f"error: {e}") from None
     out = Path(args.out)
     (out / "tables").mkdir(parents=True, exist_ok=True)
-    previous = {p.stem: _body(p.read_text(encoding="utf-8")) for p in (out / "tables").glob("*.md")}
+    previous = {}  # the table bodies before this run, which --quote-in looks for in the page
+    if args.quote_in is not None:
+        previous = {p.stem: _body(p.read_text(encoding="utf-8")) for p in out.glob("tables/*.md")}
     written = build_tables(groups, args)
     for name, text in written.items():
         (out / "tables" / f"{name}.md").write_text(f"# {TITLES[name]}\n\n{text}", encoding="utf-8")

@@ -182,12 +182,12 @@ def _mean(values: list[float]) -> float | None:
     return sum(values) / len(values) if values else None
 
 
-def _k(step: int | None) -> str:
-    return "–" if step is None else f"{step / 1000:g}k"
-
-
 def _steps(step: int) -> str:
     return f"{step / 1000:g}".replace("-", "−")
+
+
+def _k(step: int | None) -> str:
+    return "–" if step is None else f"{_steps(step)}k"
 
 
 def _cell(values: list[float | None], names: Sequence[str]) -> str:
