@@ -1,4 +1,4 @@
-"""RC-TD3: TD3 (Fujimoto et al., 2018) with the two-phase reward curriculum (Freitag et al., Sec. III-B).
+r"""RC-TD3: TD3 (Fujimoto et al., 2018) with the two-phase reward curriculum (Freitag et al., Sec. III-B).
 
     python -m rc_agents.rc_td3 --env-id rc_envs/walker-run-v0 --total-timesteps 2000000 --seed 1
     python -m rc_agents.rc_td3 --env-id rc_envs/cartpole-swingup-v0 --curriculum static \

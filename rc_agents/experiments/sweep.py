@@ -1,4 +1,4 @@
-"""The sweep's command line: a grid of runs listed, printed, run here in a pool, or handed to an engine.
+r"""The sweep's command line: a grid of runs listed, printed, run here in a pool, or handed to an engine.
 
     python -m rc_agents.experiments.sweep --algos rc_td3 --envs rc_envs/finger-spin-v0 \
         rc_envs/walker-run-v0 --w-c 0.5 1.0 --seeds 1 2 3 4 --curricula auto off --dry-run

@@ -1,4 +1,4 @@
-"""A run's course, window by window: means of its episodes per window of training steps.
+r"""A run's course, window by window: means of its episodes per window of training steps.
 
     python -m rc_agents.experiments.windows runs/<name> [runs/<name> ...]
     python -m rc_agents.experiments.windows docs/results/runs/*MobileRobot*wc1* \
