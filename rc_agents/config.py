@@ -68,6 +68,9 @@ class TrainArgs:
     loss seen, V+- the extreme discounted base returns the bounds allow (default 0.05)."""
     switch_patience: int = 20
     """m: consecutive iterations with fit loss below the threshold before the auto switch."""
+    switch_deadline: int | None = None
+    """env step by which the auto switch happens at the latest, if its rule has not fired (not
+    in the paper; default: no deadline). See docs/agents.md."""
     switch_step: int | None = None
     """env step of the static switch (required with --curriculum static; the paper: T/8, T/3, T/2)."""
     reset_on_switch: Literal["none", "weights", "buffer"] = "none"
@@ -220,7 +223,7 @@ def check_switch_flags(args: TrainArgs) -> None:
             f"--transition must be one of {list(TRANSITIONS)}, got {args.transition!r}"
         )
     if args.curriculum != "auto":
-        for name in ("switch_rule", "switch_fraction"):
+        for name in ("switch_rule", "switch_fraction", "switch_deadline"):
             if getattr(args, name) is not None:
                 raise ConfigError(f"--{flag(name)} is used only with --curriculum auto")
     if args.switch_rule == "scale-free" and args.switch_threshold is not None:
@@ -234,6 +237,14 @@ def check_switch_flags(args: TrainArgs) -> None:
             raise ConfigError("--switch-fraction is used only with --switch-rule scale-free")
         if not (math.isfinite(args.switch_fraction) and 0 < args.switch_fraction <= 1):
             raise ConfigError(f"--switch-fraction must be in (0, 1], got {args.switch_fraction}")
+    if args.switch_deadline is not None and (
+        isinstance(args.switch_deadline, bool)
+        or not isinstance(args.switch_deadline, int)
+        or args.switch_deadline < 0
+    ):
+        raise ConfigError(
+            f"--switch-deadline must be a non-negative integer, got {args.switch_deadline!r}"
+        )
     if args.curriculum == "off" and args.transition != "hard":
         raise ConfigError("--transition ramp needs a curriculum that switches (auto or static)")
     if args.ramp_steps is not None:

@@ -7,6 +7,9 @@ Phase 0 trains on the base reward ``r_b = terms @ base_weights``, phase 1 on the
   consecutive checks; the agent makes one check per iteration of ``steps_per_iter`` env steps and
   offers the mean fit loss of the previous iteration's actor updates (Sec. III-C, Algorithm 1);
 - ``static``: switch at the first check with ``step >= switch_step`` (the paper's T/8, T/3, T/2);
+  ``auto`` with a ``deadline`` also switches at the first check with ``step >= deadline`` if its
+  rule has not fired by then (not in the paper: a bound on phase 0 for rewards where the rule may
+  never fire);
 - ``off``: the baseline, phase 1 from the start.
 
 The ``auto`` threshold comes from a rule:
@@ -77,6 +80,7 @@ class RewardCurriculum:
         margin: the fit-loss drop of the ``scale-free`` rule, on the critic's value scale.
         transition: ``hard`` or ``ramp``.
         ramp_steps: env steps of the ``ramp`` from ``r_b`` to ``r`` (0: a hard switch).
+        deadline: the env step by which ``auto`` switches at the latest (None: no deadline).
         device: device of the weight tensors returned by ``weights()``.
     """
 
@@ -92,6 +96,7 @@ class RewardCurriculum:
         margin: float | None = None,
         transition: str = "hard",
         ramp_steps: int = 0,
+        deadline: int | None = None,
         device: str | torch.device = "cpu",
     ):
         if mode not in MODES:
@@ -115,6 +120,11 @@ class RewardCurriculum:
                 raise ValueError(f"the scale-free rule needs a positive margin, got {margin!r}")
             if int(patience) != patience or patience < 1:
                 raise ValueError(f"patience must be an integer >= 1, got {patience!r}")
+        if deadline is not None:
+            if mode != "auto":
+                raise ValueError(f"a switch deadline needs the auto curriculum, not {mode!r}")
+            if isinstance(deadline, bool) or not isinstance(deadline, int) or deadline < 0:
+                raise ValueError(f"the switch deadline must be an integer >= 0, got {deadline!r}")
         if mode == "static" and (switch_step is None or switch_step < 0):
             raise ValueError(f"the static curriculum needs a switch_step >= 0, got {switch_step!r}")
         self.mode, self.rule, self.transition = mode, rule, transition
@@ -122,6 +132,7 @@ class RewardCurriculum:
         self.margin = margin
         self.patience = int(patience)
         self.static_step = switch_step
+        self.deadline = deadline
         self.reset_on_switch = reset_on_switch
         self.ramp_steps = ramp_steps if transition == "ramp" else 0
         self._base = torch.as_tensor(spec.base_weights(), dtype=torch.float32, device=device)
@@ -129,6 +140,7 @@ class RewardCurriculum:
         self.phase = 1 if mode == "off" else 0
         self.below = 0  # consecutive checks below the threshold (auto)
         self.switch_step: int | None = None  # env step at which phase 1 began (None: not yet / off)
+        self.switch_cause: str | None = None  # "rule", "deadline" or "static" once switched
         self.last_fit_loss: float | None = None
         self.highest_fit_loss: float | None = None  # the scale-free rule's reference
         self.last_step: int | None = None
@@ -181,12 +193,17 @@ class RewardCurriculum:
             threshold = self.current_threshold
             below = fit_loss is not None and fit_loss < threshold
             self.below = self.below + 1 if below else 0
-            switch = self.below >= self.patience
+            if self.below >= self.patience:
+                cause = "rule"
+            elif self.deadline is not None and step >= self.deadline:
+                cause = "deadline"
+            else:
+                cause = None
         else:  # static
-            switch = step >= self.static_step
-        if switch:
-            self.phase, self.switch_step = 1, int(step)
-        return switch
+            cause = "static" if step >= self.static_step else None
+        if cause is not None:
+            self.phase, self.switch_step, self.switch_cause = 1, int(step), cause
+        return cause is not None
 
     def state_dict(self) -> dict:
         """The mutable state, for checkpoints."""
@@ -194,17 +211,20 @@ class RewardCurriculum:
             "phase": self.phase,
             "below": self.below,
             "switch_step": self.switch_step,
+            "switch_cause": self.switch_cause,
             "last_fit_loss": self.last_fit_loss,
             "highest_fit_loss": self.highest_fit_loss,
             "last_step": self.last_step,
         }
 
     def load_state_dict(self, state: dict) -> None:
-        """Restore from ``state_dict()`` (states of checkpoints from before the scale-free rule
-        and the ramp lack their two keys: those runs used neither)."""
+        """Restore from ``state_dict()`` (states of checkpoints from before the scale-free rule,
+        the ramp and the deadline lack their keys: those runs used none of them)."""
         self.phase = int(state["phase"])
         self.below = int(state["below"])
         self.switch_step = state["switch_step"]
+        cause = "static" if self.mode == "static" else "rule"
+        self.switch_cause = state.get("switch_cause", None if self.switch_step is None else cause)
         self.last_fit_loss = state["last_fit_loss"]
         self.highest_fit_loss = state.get("highest_fit_loss")
         self.last_step = state.get("last_step")

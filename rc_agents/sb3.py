@@ -284,7 +284,8 @@ class RewardCurriculumCallback(BaseCallback):
     spec's term bounds, the model's gamma and ``fraction`` (default 0.05); without a ``rule``,
     ``paper`` where a threshold is given or known, else ``scale-free``. ``transition="ramp"``
     moves the buffer's weights from ``r_b``'s to ``r``'s over ``ramp_steps`` env steps (default
-    100_000), re-applied at every check. The rule is resolved, and bad settings raise, when the
+    100_000), re-applied at every check. ``deadline``: the env step by which ``auto`` switches at
+    the latest if its rule has not fired (default: none). The rule is resolved, and bad settings raise, when the
     model is built (:func:`rc_td3` / :func:`rc_sac`) or at the latest when ``learn`` starts.
 
     Logged with SB3's logger: ``curriculum/phase``, ``curriculum/fit_loss``, ``curriculum/below``,
@@ -319,6 +320,7 @@ class RewardCurriculumCallback(BaseCallback):
         fraction: float | None = None,
         transition: str = "hard",
         ramp_steps: int | None = None,
+        deadline: int | None = None,
         run_dir: str | Path | None = None,
         summary_window: int = 50_000,
     ):
@@ -341,6 +343,12 @@ class RewardCurriculumCallback(BaseCallback):
             raise ValueError(f"transition must be one of {TRANSITIONS}, got {transition!r}")
         if ramp_steps is not None and transition != "ramp":
             raise ValueError("ramp_steps is used only with transition='ramp'")
+        if deadline is not None and mode != "auto":
+            raise ValueError(f"deadline is used only with mode='auto', not {mode!r}")
+        if deadline is not None and (
+            isinstance(deadline, bool) or not isinstance(deadline, int) or deadline < 0
+        ):
+            raise ValueError(f"deadline must be a non-negative integer, got {deadline!r}")
         if (
             isinstance(summary_window, bool)
             or not isinstance(summary_window, int)
@@ -363,6 +371,7 @@ class RewardCurriculumCallback(BaseCallback):
             DEFAULT_RAMP_STEPS if transition == "ramp" and ramp_steps is None else ramp_steps
         )
         self.switch_step, self.reset_on_switch = switch_step, reset_on_switch
+        self.deadline = deadline
         self.steps_per_iter, self.fit_batches = steps_per_iter, fit_batches
         self.curriculum: RewardCurriculum | None = None
         self.spec: RewardSpec | None = None
@@ -433,6 +442,7 @@ class RewardCurriculumCallback(BaseCallback):
             margin=margin,
             transition=self.transition,
             ramp_steps=self.ramp_steps or 0,
+            deadline=self.deadline,
         )
 
     def _on_training_start(self) -> None:
@@ -492,6 +502,7 @@ class RewardCurriculumCallback(BaseCallback):
             "switch_threshold": c.threshold if c.mode == "auto" and c.rule == "paper" else None,
             "switch_fraction": self._fraction_used(),
             "switch_patience": c.patience,
+            "switch_deadline": c.deadline,
             "switch_step": c.static_step,
             "reset_on_switch": c.reset_on_switch,
             "transition": c.transition,
@@ -531,6 +542,7 @@ class RewardCurriculumCallback(BaseCallback):
                     "seed": self.model.seed,
                     "curriculum": self.curriculum.mode,
                     "switch_step": self.curriculum.switch_step,
+                    "switch_cause": self.curriculum.switch_cause,
                     "episodes": self._episodes,
                 },
             )
@@ -619,7 +631,11 @@ class RewardCurriculumCallback(BaseCallback):
                 self._run_log.log(
                     "switch",
                     self.num_timesteps,
-                    {"phase": 1, "reset_on_switch": curriculum.reset_on_switch},
+                    {
+                        "phase": 1,
+                        "cause": curriculum.switch_cause,
+                        "reset_on_switch": curriculum.reset_on_switch,
+                    },
                 )
         if not switched:
             return
@@ -629,8 +645,8 @@ class RewardCurriculumCallback(BaseCallback):
             self.model.replay_buffer.reset()
         if self.verbose >= 1:
             print(
-                f"reward curriculum: phase 1 (full reward) from step {self.num_timesteps}, "
-                f"reset_on_switch={curriculum.reset_on_switch}"
+                f"reward curriculum: phase 1 (full reward) from step {self.num_timesteps} "
+                f"({curriculum.switch_cause}), reset_on_switch={curriculum.reset_on_switch}"
             )
 
     def _reset_weights(self) -> None:
@@ -728,6 +744,7 @@ def rc_td3(
     fraction: float | None = None,
     transition: str = "hard",
     ramp_steps: int | None = None,
+    deadline: int | None = None,
     run_dir: str | Path | None = None,
     steps_per_iter: int = 1000,
     policy: str | type = "MlpPolicy",
@@ -744,7 +761,7 @@ def rc_td3(
     curriculum_kwargs = dict(
         mode=curriculum, threshold=threshold, patience=patience, switch_step=switch_step,
         reset_on_switch=reset_on_switch, rule=rule, fraction=fraction, transition=transition,
-        ramp_steps=ramp_steps, run_dir=run_dir,
+        ramp_steps=ramp_steps, deadline=deadline, run_dir=run_dir,
     )  # fmt: skip
     return _make("td3", env, steps_per_iter, policy, sb3_kwargs, curriculum_kwargs)
 
@@ -761,6 +778,7 @@ def rc_sac(
     fraction: float | None = None,
     transition: str = "hard",
     ramp_steps: int | None = None,
+    deadline: int | None = None,
     run_dir: str | Path | None = None,
     steps_per_iter: int = 1000,
     policy: str | type = "MlpPolicy",
@@ -776,6 +794,6 @@ def rc_sac(
     curriculum_kwargs = dict(
         mode=curriculum, threshold=threshold, patience=patience, switch_step=switch_step,
         reset_on_switch=reset_on_switch, rule=rule, fraction=fraction, transition=transition,
-        ramp_steps=ramp_steps, run_dir=run_dir,
+        ramp_steps=ramp_steps, deadline=deadline, run_dir=run_dir,
     )  # fmt: skip
     return _make("sac", env, steps_per_iter, policy, sb3_kwargs, curriculum_kwargs)

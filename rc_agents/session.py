@@ -178,6 +178,7 @@ class Session:
             margin=margin,
             transition=args.transition,
             ramp_steps=args.ramp_steps or 0,
+            deadline=args.switch_deadline,
             device=self.device,
         )
         self.tracker = EpisodeTracker(self.spec)
@@ -477,7 +478,11 @@ class Session:
                 # The current episode restarts its chain in the emptied buffer with its current obs.
                 # The emptied buffer gives this iteration no gradient steps (updates_due is 0):
                 # phase 1 learns from the next iteration's transitions on.
-            self.logger.log("switch", self.step, {"phase": 1, "reset_on_switch": reset})
+            self.logger.log(
+                "switch",
+                self.step,
+                {"phase": 1, "cause": self.curriculum.switch_cause, "reset_on_switch": reset},
+            )
         return switched
 
     def updates_due(self) -> int:
@@ -594,6 +599,7 @@ class Session:
                 "seed": self.args.seed,
                 "curriculum": self.args.curriculum,
                 "switch_step": self.curriculum.switch_step,
+                "switch_cause": self.curriculum.switch_cause,
                 "episodes": self.episode,
                 "wall_seconds": self.elapsed,
             },

@@ -38,7 +38,9 @@ DERIVED_KEYS = frozenset(
 CURRICULUM_KEYS = ("curriculum", "switch_step", "reset_on_switch", "env_kwargs.base_terms")
 """flags that the variant label of a group (baseline, RC, static switch, reset, the base-reward
 subset a never-switching run trains on) describes."""
-RC_KEYS = ("switch_rule", "switch_threshold", "switch_fraction", "switch_patience")
+RC_KEYS = (
+    "switch_rule", "switch_threshold", "switch_fraction", "switch_patience", "switch_deadline",
+)  # fmt: skip
 """flags of the auto switch only; shown in the variant label where they vary."""
 TRANSITION_KEYS = ("transition", "ramp_steps")
 """flags of how phase 1 begins; shown in the variant label where they vary."""
@@ -105,10 +107,12 @@ def load_run(path: Path) -> Run:
     settings = {k: v for k, v in config.items() if k not in IGNORED_KEYS and k not in DERIVED_KEYS}
     if settings.get("w_c") is None:
         settings["w_c"] = spec.get("w_c")
-    # Runs from before the switch rules and transitions used the paper rule and a hard switch.
+    # Runs from before the switch rules, transitions and deadline used the paper rule, a hard
+    # switch and no deadline.
     settings.setdefault("transition", "hard")
     settings.setdefault("ramp_steps", None)
     if settings.get("curriculum") == "auto":  # each rule's parameters: only the rule's own
+        settings.setdefault("switch_deadline", None)
         rule = settings.setdefault("switch_rule", "paper")
         settings.pop("switch_fraction" if rule == "paper" else "switch_threshold", None)
     for key in UNUSED.get(settings.get("curriculum"), ()):
@@ -355,12 +359,15 @@ class Labels:
 
     def switch_rule(self, group: Group) -> str:
         """The differing flags of the auto switch that the group's rule has, e.g.
-        ``switch_threshold=-30.0`` or ``switch_rule=scale-free, switch_fraction=0.05``."""
-        return self._label(group, [k for k in RC_KEYS if k in group.settings])
+        ``switch_threshold=-30.0`` or ``switch_rule=scale-free, switch_fraction=0.05`` (a
+        deadline is one of the :meth:`phases`)."""
+        keys = [k for k in RC_KEYS if k in group.settings and k != "switch_deadline"]
+        return self._label(group, keys)
 
     def phases(self, group: Group) -> list[str]:
         """How the group's phases differ from the paper's: ``base r_gpv`` (phase 0 on another
-        subset than the env's default), ``ramp 100k`` (a ramped transition)."""
+        subset than the env's default), ``deadline T/2`` (an auto switch at the latest there),
+        ``ramp 100k`` (a ramped transition)."""
         s, out = group.settings, []
         subset = s.get("env_kwargs.base_terms")
         default = env_kwarg_defaults(group.env_id).get("base_terms")
@@ -370,6 +377,8 @@ class Labels:
             and subset != default
         ):
             out.append(f"base r_{subset}")
+        if s.get("switch_deadline") is not None and group.curriculum == "auto":
+            out.append(f"deadline {_fraction(s['switch_deadline'], s.get('total_timesteps'))}")
         if s.get("transition", "hard") == "ramp":
             out.append(f"ramp {_fraction(s.get('ramp_steps'), None)}")
         return out

@@ -172,6 +172,39 @@ def test_state_of_an_older_checkpoint_loads():
     c = RewardCurriculum(SPEC, mode="auto", threshold=-1.0)
     c.load_state_dict({"phase": 1, "below": 0, "switch_step": 5000, "last_fit_loss": -3.0})
     assert c.weights().tolist() == [1.0, 0.25, 0.5] and c.highest_fit_loss is None
+    assert c.switch_cause == "rule"
+
+
+def test_deadline_switches_auto_when_its_rule_has_not_fired():
+    c = RewardCurriculum(SPEC, mode="auto", threshold=-50.0, patience=3, deadline=4000)
+    for step in (1000, 2000, 3000):
+        assert not c.observe(step, -10.0)
+    assert c.observe(4000, -10.0)
+    assert (c.phase, c.switch_step, c.switch_cause) == (1, 4000, "deadline")
+    assert not c.observe(5000, -100.0)
+
+
+def test_the_rule_fires_before_a_later_deadline_and_says_so():
+    c = RewardCurriculum(SPEC, mode="auto", threshold=-50.0, patience=2, deadline=10_000)
+    assert not c.observe(1000, -60.0)
+    assert c.observe(2000, -60.0)
+    assert (c.switch_step, c.switch_cause) == (2000, "rule")
+
+
+def test_static_and_off_name_their_cause():
+    static = RewardCurriculum(SPEC, mode="static", switch_step=0)
+    static.observe(0, None)
+    off = RewardCurriculum(SPEC, mode="off")
+    off.observe(0, None)
+    assert (static.switch_cause, off.switch_cause) == ("static", None)
+
+
+def test_state_roundtrip_keeps_the_switch_cause():
+    c = RewardCurriculum(SPEC, mode="auto", threshold=-50.0, deadline=0)
+    c.observe(1000, 3.0)
+    d = RewardCurriculum(SPEC, mode="auto", threshold=-50.0, deadline=0)
+    d.load_state_dict(c.state_dict())
+    assert (d.phase, d.switch_step, d.switch_cause) == (1, 1000, "deadline")
 
 
 @pytest.mark.parametrize(
@@ -184,6 +217,10 @@ def test_state_of_an_older_checkpoint_loads():
         ({"threshold": 1.0, "transition": "soft"}, "transition"),
         ({"threshold": 1.0, "transition": "ramp", "ramp_steps": -1}, "ramp_steps"),
         ({"mode": "off", "transition": "ramp", "ramp_steps": 10}, "ramp"),
+        ({"threshold": 1.0, "deadline": -1}, "deadline must be an integer >= 0"),
+        ({"threshold": 1.0, "deadline": 1.5}, "deadline must be an integer >= 0"),
+        ({"mode": "static", "switch_step": 5, "deadline": 10}, "deadline needs the auto"),
+        ({"mode": "off", "deadline": 10}, "deadline needs the auto"),
     ],
 )
 def test_bad_rule_and_transition_settings_raise(kwargs, match):

@@ -665,18 +665,20 @@ def test_transitions_rules_and_base_only_runs_get_their_own_groups_and_labels(tm
     hard switch; a ramp, a scale-free rule and a static switch beyond the budget are labelled."""
     write_run(tmp_path, "old", switched_at=30_000)  # no switch_rule / transition keys
     write_run(tmp_path, "paper", seed=2, switched_at=40_000, switch_rule="paper", transition="hard",
-              ramp_steps=None, switch_fraction=None)  # fmt: skip
+              ramp_steps=None, switch_fraction=None, switch_deadline=None)  # fmt: skip
+    write_run(tmp_path, "deadline", switched_at=100_000, switch_deadline=100_000)
     write_run(tmp_path, "ramp", switched_at=30_000, transition="ramp", ramp_steps=100_000)
     write_run(tmp_path, "scale", switched_at=30_000, switch_rule="scale-free",
               switch_threshold=None, switch_fraction=0.05, switch_margin=50.0,
               base_value_range=[0.0, 1000.0])  # fmt: skip
     write_run(tmp_path, "base", curriculum="static", static_step=10**9)
     groups = grouping.group_runs(grouping.load_runs(tmp_path))
-    assert sorted(len(g.runs) for g in groups) == [1, 1, 1, 2]  # old + paper: one configuration
+    assert sorted(len(g.runs) for g in groups) == [1, 1, 1, 1, 2]  # old + paper: one group
     labels = grouping.partitions(groups)[("rc_td3", "dmc")]
     assert sorted(labels.variant(g) for g in groups) == [
         "RC-TD3 (switch_rule=paper, switch_threshold=-50.0)",
         "RC-TD3 (switch_rule=scale-free, switch_fraction=0.05)",
+        "RC-TD3, deadline T/2 (switch_rule=paper, switch_threshold=-50.0)",
         "RC-TD3, ramp 100k (switch_rule=paper, switch_threshold=-50.0)",
         "TD3 on r_b",
     ]

@@ -445,11 +445,14 @@ def test_callback_refusals():
         ({"fraction": 0.1, "threshold": -5.0}, "fraction is used only"),
         ({"transition": "soft"}, "transition must be"),
         ({"ramp_steps": 10}, "ramp_steps is used only"),
+        ({"deadline": -1}, "deadline must be a non-negative integer"),
     ):
         with pytest.raises(ValueError, match=match):
             RewardCurriculumCallback("auto", **kwargs)
     with pytest.raises(ValueError, match="a ramp needs"):
         RewardCurriculumCallback("off", transition="ramp")
+    with pytest.raises(ValueError, match="deadline is used only with mode='auto'"):
+        RewardCurriculumCallback("static", switch_step=5, deadline=10)
     env = gym.make(REACH)
     with pytest.raises(TypeError, match="replay_buffer_class=SB3TermReplayBuffer"):
         TD3("MlpPolicy", env, **copy.deepcopy(SMALL)).learn(
@@ -539,6 +542,20 @@ def test_ramp_moves_the_buffers_weights_at_every_check_after_the_switch():
     for got, want in zip(seen, expected, strict=True):
         np.testing.assert_allclose(got, want.astype(np.float32), rtol=0, atol=1e-7)
     assert callback.curriculum.switch_step == 200
+
+
+def test_deadline_switches_the_buffer_when_the_rule_has_not_fired(tmp_path):
+    model, callback = rc_td3(
+        gym.make(REACH, w_c=0.5), "auto", threshold=-1e9, deadline=300, steps_per_iter=100,
+        run_dir=tmp_path / "run", seed=0, **SMALL,
+    )  # fmt: skip
+    model.learn(400, callback=callback)
+    spec = callback.spec
+    np.testing.assert_allclose(model.replay_buffer.weights, spec.weights().astype(np.float32))
+    assert (callback.curriculum.switch_step, callback.curriculum.switch_cause) == (300, "deadline")
+    config = json.loads((tmp_path / "run" / "config.json").read_text())
+    assert config["switch_deadline"] == 300
+    assert [r["cause"] for r in read_metrics(tmp_path / "run", "switch")] == ["deadline"]
 
 
 def test_run_dir_writes_the_agents_run_folder_that_the_report_reads(tmp_path):

@@ -112,6 +112,18 @@ def test_resume_mid_ramp_equals_an_uninterrupted_run(tmp_path, monkeypatch):
     assert (config["transition"], config["ramp_steps"]) == ("ramp", 450)
 
 
+def test_a_deadline_switches_a_rule_that_never_fires_and_the_run_says_why(tmp_path):
+    """Gamma far below any fit loss: only the deadline (450) can switch; the switch record,
+    summary.json and config.json say so."""
+    rc_td3.main(tiny(rc_td3, tmp_path, run_name="d", switch_threshold=-1e9, switch_deadline=450))
+    switches = read_metrics(tmp_path / "d", "switch")
+    assert [(r["step"], r["cause"]) for r in switches] == [(450, "deadline")]
+    summary = json.loads((tmp_path / "d" / "summary.json").read_text())
+    assert (summary["switch_step"], summary["switch_cause"]) == (450, "deadline")
+    config = json.loads((tmp_path / "d" / "config.json").read_text())
+    assert config["switch_deadline"] == 450
+
+
 @pytest.mark.parametrize("module", [rc_td3, rc_sac], ids=["td3", "sac"])
 def test_auto_without_a_paper_threshold_takes_the_scale_free_rule_from_the_bounds(module, tmp_path):
     """A user's own DecomposedReward with bounds and no family: `auto` needs no Gamma; the rule,
@@ -291,6 +303,12 @@ def test_robot_family_anneals_td3_exploration_noise(tmp_path):
         ({"curriculum": "off", "transition": "ramp"}, ConfigError, "--transition ramp needs"),
         ({"transition": "ramp", "ramp_steps": -1}, ConfigError, "--ramp-steps must be non-neg"),
         ({"ramp_steps": 1000}, ConfigError, "--ramp-steps is used only"),
+        ({"switch_deadline": -1}, ConfigError, "--switch-deadline must be a non-negative"),
+        (
+            {"curriculum": "off", "switch_deadline": 300},
+            ConfigError,
+            "--switch-deadline is used only with --curriculum auto",
+        ),  # fmt: skip
         ({"curriculum": "off", "reset_on_switch": "weights"}, ConfigError, "--reset-on-switch"),
         ({"w_c": -1.0}, ConfigError, "--w-c"),
         ({"policy_delay": 0}, ConfigError, "--policy-delay"),
