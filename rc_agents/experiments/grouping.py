@@ -266,6 +266,10 @@ class Group:
         """The switch step of every run that switched."""
         return self.values(lambda r: r.summary.get("switch_step"))
 
+    def deadline_switches(self) -> int:
+        """How many runs switched at their ``--switch-deadline``, not by their rule."""
+        return sum(r.summary.get("switch_cause") == "deadline" for r in self.runs)
+
     def normalised(self) -> Callable[[Run], float | None] | None:
         """Run -> normalised ``return_report_last`` (see ``rc_agents.experiments.scores``), None if undefined.
 

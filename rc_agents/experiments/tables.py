@@ -147,14 +147,16 @@ def switch_mark(switched: int, seeds: int) -> str:
     return {(3, 4): " *", (2, 4): " †"}.get((switched, seeds), f" ({switched}/{seeds})")
 
 
-def switch_cell(steps: list[float], seeds: int) -> str:
-    """Mean ± std of the switch steps in k steps, with the mark of how many seeds switched."""
+def switch_cell(steps: list[float], seeds: int, by_deadline: int = 0) -> str:
+    """Mean ± std of the switch steps in k steps, with the mark of how many seeds switched and
+    how many of them only at their deadline."""
     if not steps:
         return f"never (0/{seeds})"
     stat = Stat.of(s / 1000 for s in steps)
     assert stat is not None
     digits = 0 if all(s % 1000 == 0 for s in steps) else 1  # 2250: "2.2", not "2"
-    return cell(stat, digits) + switch_mark(len(steps), seeds)
+    deadline = f" ({by_deadline} at the deadline)" if by_deadline else ""
+    return cell(stat, digits) + switch_mark(len(steps), seeds) + deadline
 
 
 def switch_table(groups: list[Group]) -> str | None:
@@ -179,7 +181,11 @@ def switch_table(groups: list[Group]) -> str | None:
             row = [row_name]
             for w in w_cs:
                 g = per_wc.get(w)
-                row.append(MISSING if g is None else switch_cell(g.switch_steps(), len(g.runs)))
+                row.append(
+                    MISSING
+                    if g is None
+                    else switch_cell(g.switch_steps(), len(g.runs), g.deadline_switches())
+                )
                 if paper:
                     p = paper.get(task, {}).get(w)
                     mark = "" if p is None else switch_mark(p[2], paper_results.SEEDS)

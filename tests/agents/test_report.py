@@ -393,6 +393,16 @@ def test_switch_table_keeps_a_ramped_transition_apart_from_the_hard_switch(tmp_p
     assert row_of(table, "finger-spin (ramp 100k)")[1] == "190 ± 14"
 
 
+def test_switch_table_counts_the_seeds_that_switched_only_at_their_deadline(tmp_path):
+    for seed, step in enumerate([60_000, 100_000, 100_000], 1):
+        d = write_run(tmp_path, f"d{seed}", seed=seed, switched_at=step, switch_deadline=100_000)
+        summary = json.loads((d / "summary.json").read_text())
+        summary["switch_cause"] = "rule" if step < 100_000 else "deadline"
+        (d / "summary.json").write_text(json.dumps(summary))
+    table = tables.switch_table(grouping.group_runs(grouping.load_runs(tmp_path)))
+    assert row_of(table, "finger-spin (deadline T/2)")[1] == "87 ± 23 (2 at the deadline)"
+
+
 def test_normalisation_bounds_from_the_spec():
     dmc, robot = scores.recorded_bounds(DMC_SPEC), scores.recorded_bounds(ROBOT_SPEC)
     assert scores.return_bounds(DMC_SPEC, dmc, 1000) == (-1000.0, 1000.0)
