@@ -4,11 +4,17 @@ from __future__ import annotations
 
 from rc_envs.highway import rewards
 from rc_envs.highway.env import DrivingEnv
+from rc_envs.highway.observation import RoadGridSpaces
 from rc_envs.highway.sim import HighwayEnvFast, Vehicle
 from rc_envs.spec import RewardSpec
 
 V_REF = 30.0  # m/s: the road's speed limit, the top of highway-env's reward_speed_range
 POLICY_FREQUENCY = 5  # Hz: one simulation step (5 Hz) per action
+
+
+class HighwaySim(RoadGridSpaces, HighwayEnvFast):
+    """highway-env's ``highway-fast-v0``; an ``OccupancyGrid`` observation (``config``) gets the
+    faster road layer (the same observations)."""
 
 
 class HighwayEnv(DrivingEnv):
@@ -111,7 +117,7 @@ class HighwayEnv(DrivingEnv):
     - v0: initial version (highway-env 1.12).
     """
 
-    SIM = HighwayEnvFast
+    SIM = HighwaySim
     CONFIG = {
         "action": {"type": "ContinuousAction"},
         "offroad_terminal": True,

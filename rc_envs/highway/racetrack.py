@@ -4,11 +4,16 @@ from __future__ import annotations
 
 from rc_envs.highway import rewards
 from rc_envs.highway.env import DrivingEnv
+from rc_envs.highway.observation import RoadGridSpaces
 from rc_envs.highway.sim import ConnectedLaneRacetrackEnv, Vehicle
 from rc_envs.spec import RewardSpec
 
 V_REF = 10.0  # m/s: the track's speed limit, the ego's speed
 POLICY_FREQUENCY = 5  # Hz (highway-env's racetrack), 3 simulation steps of 1/15 s per action
+
+
+class RacetrackSim(RoadGridSpaces, ConnectedLaneRacetrackEnv):
+    """highway-env's ``racetrack-v1`` with the faster occupancy grid (the same observations)."""
 
 
 class RacetrackEnv(DrivingEnv):
@@ -100,7 +105,7 @@ class RacetrackEnv(DrivingEnv):
     - v0: initial version (highway-env 1.12, ``racetrack-v1``).
     """
 
-    SIM = ConnectedLaneRacetrackEnv
+    SIM = RacetrackSim
     CONFIG = {"terminate_off_road": True, "policy_frequency": POLICY_FREQUENCY}
     V_REF = V_REF
     TIME_LIMIT = 300 * POLICY_FREQUENCY

@@ -17,6 +17,7 @@ try:
     )
     from highway_env.envs.highway_env import HighwayEnvFast
     from highway_env.envs.racetrack_env import ConnectedLaneRacetrackEnv
+    from highway_env.road.lane import AbstractLane, CircularLane, StraightLane
     from highway_env.vehicle.kinematics import Vehicle
 except ImportError as e:
     raise ImportError(
@@ -31,10 +32,13 @@ if tuple(int(part) for part in VERSION.split(".")[:2]) < (1, 12):
 __all__ = [
     "VERSION",
     "AbstractEnv",
+    "AbstractLane",
+    "CircularLane",
     "ConnectedLaneRacetrackEnv",
     "HighwayEnvFast",
     "KinematicObservation",
     "ObservationType",
     "OccupancyGridObservation",
+    "StraightLane",
     "Vehicle",
 ]

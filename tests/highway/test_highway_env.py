@@ -100,6 +100,59 @@ def test_racetrack_observation_layout():
     assert env.observation_space.contains(obs)
 
 
+def test_road_grid_sets_the_cells_highway_envs_occupancy_grid_sets():
+    """The faster on_road layer against highway-env's own, at 3000 ego poses over the whole
+    track: on its lanes (any lateral offset up to 8 m, any heading) and anywhere around it."""
+    from rc_envs.highway.observation import RoadGridObservation
+    from rc_envs.highway.sim import OccupancyGridObservation
+
+    env = gym.make(RACETRACK)
+    env.reset(seed=0)
+    sim = env.unwrapped.sim
+    grid = sim.observation_type
+    assert type(grid) is RoadGridObservation
+    lanes = [
+        lane for ends in sim.road.network.graph.values() for ls in ends.values() for lane in ls
+    ]
+    corners = np.array([lane.position(s, 0) for lane in lanes for s in (0, lane.length)])
+    low, high = corners.min(axis=0) - 30, corners.max(axis=0) + 30
+    rng = np.random.default_rng(0)
+    for k in range(3000):
+        if k % 2:
+            lane = lanes[rng.integers(len(lanes))]
+            pose = lane.position(rng.uniform(0, lane.length), rng.uniform(-8, 8))
+        else:
+            pose = rng.uniform(low, high)
+        sim.vehicle.position, sim.vehicle.heading = pose, rng.uniform(-np.pi, np.pi)
+        grid.grid.fill(0)
+        grid.fill_road_layer_by_lanes(1)
+        ours = grid.grid[1].copy()
+        grid.grid.fill(0)
+        OccupancyGridObservation.fill_road_layer_by_lanes(grid, 1)
+        np.testing.assert_array_equal(ours, grid.grid[1], err_msg=f"pose {k}: {pose}")
+    env.close()
+
+
+def test_racetrack_observations_are_highway_envs():
+    """A whole rollout gives highway-env's racetrack-v1 observations bit for bit."""
+    from rc_envs.highway.observation import RoadGridObservation
+    from rc_envs.highway.racetrack import RacetrackEnv
+    from rc_envs.highway.sim import ConnectedLaneRacetrackEnv, OccupancyGridObservation
+
+    ours = gym.make(RACETRACK)
+    theirs = gym.make(RACETRACK)
+    sim = theirs.unwrapped.sim
+    plain = ConnectedLaneRacetrackEnv(config=sim.config)  # highway-env's own observation
+    theirs.unwrapped.sim = plain
+    assert isinstance(ours.unwrapped, RacetrackEnv)
+    assert isinstance(ours.unwrapped.sim, ConnectedLaneRacetrackEnv)
+    assert type(ours.unwrapped.sim.observation_type) is RoadGridObservation
+    assert type(plain.observation_type) is OccupancyGridObservation
+    for a, b in zip(rollout(ours, 400, seed=4), rollout(theirs, 400, seed=4), strict=True):
+        np.testing.assert_array_equal(a[1], b[1])
+        assert a[2:6] == b[2:6]
+
+
 def rollout(env, n_steps, seed=0, scale=0.3):
     """``(action, obs, r, terminated, truncated, info, lanes)`` of random steps, resetting on ends.
 
