@@ -20,7 +20,7 @@ from typing import Any, Literal
 import torch
 
 import rc_envs.kwargs
-from rc_agents.curriculum import RULES, TRANSITIONS
+from rc_agents.curriculum import RULES, TRANSITIONS, is_step_count
 
 
 @dataclass
@@ -237,11 +237,7 @@ def check_switch_flags(args: TrainArgs) -> None:
             raise ConfigError("--switch-fraction is used only with --switch-rule scale-free")
         if not (math.isfinite(args.switch_fraction) and 0 < args.switch_fraction <= 1):
             raise ConfigError(f"--switch-fraction must be in (0, 1], got {args.switch_fraction}")
-    if args.switch_deadline is not None and (
-        isinstance(args.switch_deadline, bool)
-        or not isinstance(args.switch_deadline, int)
-        or args.switch_deadline < 0
-    ):
+    if args.switch_deadline is not None and not is_step_count(args.switch_deadline):
         raise ConfigError(
             f"--switch-deadline must be a non-negative integer, got {args.switch_deadline!r}"
         )

@@ -46,6 +46,11 @@ RULES = ("paper", "scale-free")
 TRANSITIONS = ("hard", "ramp")
 
 
+def is_step_count(value: object) -> bool:
+    """Whether ``value`` can count env steps: an ``int`` (not a ``bool``) >= 0."""
+    return isinstance(value, int) and not isinstance(value, bool) and value >= 0
+
+
 def scale_free_margin(spec: RewardSpec, gamma: float, fraction: float) -> float:
     """``fraction * (V+ - V-)``: the drop of the fit loss the ``scale-free`` rule asks for.
 
@@ -107,7 +112,7 @@ class RewardCurriculum:
             raise ValueError(f"switch rule must be one of {RULES}, got {rule!r}")
         if transition not in TRANSITIONS:
             raise ValueError(f"transition must be one of {TRANSITIONS}, got {transition!r}")
-        if isinstance(ramp_steps, bool) or not isinstance(ramp_steps, int) or ramp_steps < 0:
+        if not is_step_count(ramp_steps):
             raise ValueError(f"ramp_steps must be an integer >= 0, got {ramp_steps!r}")
         if mode == "off" and transition != "hard":
             raise ValueError("a ramp needs a curriculum that switches (auto or static), not off")
@@ -123,7 +128,7 @@ class RewardCurriculum:
         if deadline is not None:
             if mode != "auto":
                 raise ValueError(f"a switch deadline needs the auto curriculum, not {mode!r}")
-            if isinstance(deadline, bool) or not isinstance(deadline, int) or deadline < 0:
+            if not is_step_count(deadline):
                 raise ValueError(f"the switch deadline must be an integer >= 0, got {deadline!r}")
         if mode == "static" and (switch_step is None or switch_step < 0):
             raise ValueError(f"the static curriculum needs a switch_step >= 0, got {switch_step!r}")
@@ -223,8 +228,9 @@ class RewardCurriculum:
         self.phase = int(state["phase"])
         self.below = int(state["below"])
         self.switch_step = state["switch_step"]
-        cause = "static" if self.mode == "static" else "rule"
-        self.switch_cause = state.get("switch_cause", None if self.switch_step is None else cause)
+        self.switch_cause = state.get("switch_cause")
+        if self.switch_cause is None and self.switch_step is not None:  # an older checkpoint
+            self.switch_cause = "static" if self.mode == "static" else "rule"
         self.last_fit_loss = state["last_fit_loss"]
         self.highest_fit_loss = state.get("highest_fit_loss")
         self.last_step = state.get("last_step")

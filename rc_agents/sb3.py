@@ -46,6 +46,7 @@ from rc_agents.curriculum import (
     RULES,
     TRANSITIONS,
     RewardCurriculum,
+    is_step_count,
     scale_free_margin,
 )
 from rc_agents.envs import EpisodeTracker, reward_family
@@ -345,9 +346,7 @@ class RewardCurriculumCallback(BaseCallback):
             raise ValueError("ramp_steps is used only with transition='ramp'")
         if deadline is not None and mode != "auto":
             raise ValueError(f"deadline is used only with mode='auto', not {mode!r}")
-        if deadline is not None and (
-            isinstance(deadline, bool) or not isinstance(deadline, int) or deadline < 0
-        ):
+        if deadline is not None and not is_step_count(deadline):
             raise ValueError(f"deadline must be a non-negative integer, got {deadline!r}")
         if (
             isinstance(summary_window, bool)

@@ -112,7 +112,7 @@ MUTANTS = [
            "self.deadline is not None and step >= self.deadline", "self.deadline is not None and step > self.deadline",
            "tests/agents/test_curriculum.py"),
     Mutant("switch cause not restored on resume", "rc_agents/curriculum.py",
-           'self.switch_cause = state.get("switch_cause", None if self.switch_step is None else cause)', "self.switch_cause = None",
+           'self.switch_cause = state.get("switch_cause")', "self.switch_cause = None",
            "tests/agents/test_curriculum.py"),
     Mutant("SB3 callback drops the deadline", "rc_agents/sb3.py",
            "            deadline=self.deadline,\n", "",

@@ -38,16 +38,16 @@ DERIVED_KEYS = frozenset(
 CURRICULUM_KEYS = ("curriculum", "switch_step", "reset_on_switch", "env_kwargs.base_terms")
 """flags that the variant label of a group (baseline, RC, static switch, reset, the base-reward
 subset a never-switching run trains on) describes."""
-RC_KEYS = (
-    "switch_rule", "switch_threshold", "switch_fraction", "switch_patience", "switch_deadline",
-)  # fmt: skip
-"""flags of the auto switch only; shown in the variant label where they vary."""
+RC_KEYS = ("switch_rule", "switch_threshold", "switch_fraction", "switch_patience")
+"""flags of the auto switch's rule; shown in the variant label where they vary."""
+AUTO_KEYS = (*RC_KEYS, "switch_deadline")
+"""flags of the auto switch only (a deadline is labelled as one of the phases)."""
 TRANSITION_KEYS = ("transition", "ramp_steps")
 """flags of how phase 1 begins; shown in the variant label where they vary."""
 UNUSED = {
-    "off": (*RC_KEYS, "switch_step", "reset_on_switch", *TRANSITION_KEYS),
+    "off": (*AUTO_KEYS, "switch_step", "reset_on_switch", *TRANSITION_KEYS),
     "auto": ("switch_step",),
-    "static": RC_KEYS,
+    "static": AUTO_KEYS,
 }
 """flags a curriculum mode ignores: dropped from its settings so the baseline pairs with RC."""
 ALGO_NAMES = {
@@ -358,15 +358,13 @@ class Labels:
 
     def context(self, group: Group) -> str:
         """The differing flags outside the curriculum, e.g. ``total_timesteps=500000``."""
-        skip = set(CURRICULUM_KEYS) | set(RC_KEYS) | set(TRANSITION_KEYS)
+        skip = set(CURRICULUM_KEYS) | set(AUTO_KEYS) | set(TRANSITION_KEYS)
         return self._label(group, [k for k in self.varying if k not in skip])
 
     def switch_rule(self, group: Group) -> str:
         """The differing flags of the auto switch that the group's rule has, e.g.
-        ``switch_threshold=-30.0`` or ``switch_rule=scale-free, switch_fraction=0.05`` (a
-        deadline is one of the :meth:`phases`)."""
-        keys = [k for k in RC_KEYS if k in group.settings and k != "switch_deadline"]
-        return self._label(group, keys)
+        ``switch_threshold=-30.0`` or ``switch_rule=scale-free, switch_fraction=0.05``."""
+        return self._label(group, [k for k in RC_KEYS if k in group.settings])
 
     def phases(self, group: Group) -> list[str]:
         """How the group's phases differ from the paper's: ``base r_gpv`` (phase 0 on another
