@@ -1,17 +1,20 @@
 """The published results regenerate: the report over each results folder's runs/ writes exactly the
-committed tables and report.md, and the folder's README.md quotes them as they are and shows every figure."""
+committed tables and report.md, the folder's README.md quotes them as they are and shows every figure,
+and every per-window table it shows is what its quoted command prints."""
 
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import re
 import shlex
+import subprocess
 from pathlib import Path
 
 import pytest
 import tyro
 
-from rc_agents.experiments import report
+from rc_agents.experiments import report, windows
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "docs" / "results"
@@ -81,3 +84,44 @@ def test_readme_quotes_the_committed_tables(folder):
         assert body.strip() in readme, f"{root}/README.md does not quote {path.name} as generated"
     for figure in sorted((root / "figures").glob("*.png")):
         assert f"figures/{figure.name}" in readme, f"{root}/README.md does not show {figure.name}"
+
+
+WINDOWS_COMMAND = re.compile(r"`python -m\s+rc_agents\.experiments\.windows\s(.*?)`", re.S)
+WINDOW_COLUMN = re.compile(r"^(−?[\d.]+–[\d.]+k|last [\d.]+k)$")
+
+
+def _row(line: str) -> list[str]:
+    return [cell.strip() for cell in line.strip().strip("|").split("|")]
+
+
+def window_commands(readme: Path) -> list[tuple[list[str], list[str]]]:
+    """Each ``rc_agents.experiments.windows`` command the page quotes, as the shell expands its
+    arguments from the repository root, with the table that follows its paragraph (none where the
+    paragraph is followed by something else: a command offered to the reader)."""
+    text = readme.read_text(encoding="utf-8")
+    found = []
+    for match in WINDOWS_COMMAND.finditer(text):
+        words = " ".join(match.group(1).split())
+        expand = subprocess.run(
+            ["bash", "-c", f"printf '%s\\0' {words}"], cwd=ROOT, capture_output=True, check=True
+        )
+        argv = expand.stdout.decode().split("\0")[:-1]
+        after = text[match.end() :].split("\n\n", 1)[1].split("\n")  # past the paragraph's end
+        table = list(itertools.takewhile(lambda line: line.startswith("|"), after))
+        found.append((argv, table))
+    return found
+
+
+@pytest.mark.parametrize("readme", sorted(RESULTS.glob("**/README.md")), ids=str)
+def test_every_window_table_is_its_commands_output(readme):
+    """Each per-window table is what its quoted command prints: every row's window cells (the
+    label cells may be worded for the page) are a row of the command's table."""
+    for argv, table in window_commands(readme):
+        printed = windows.window_table(tyro.cli(windows.WindowsArgs, args=argv)).split("\n")
+        if not table:
+            continue
+        width = sum(bool(WINDOW_COLUMN.match(cell)) for cell in _row(table[0]))
+        assert width > 0, f"the table after `windows {' '.join(argv)}` has no window columns"
+        rows = [_row(line)[-width:] for line in printed if line.startswith("|")][2:]
+        for line in table[2:]:
+            assert _row(line)[-width:] in rows, f"`windows {' '.join(argv)}` does not print {line}"

@@ -43,6 +43,8 @@ RC_KEYS = ("switch_rule", "switch_threshold", "switch_fraction", "switch_patienc
 AUTO_KEYS = (*RC_KEYS, "switch_deadline")
 """flags of the auto switch only (a deadline is labelled as one of the phases)."""
 TRANSITION_KEYS = ("transition", "ramp_steps")
+BEFORE_TRANSITIONS = {"transition": "hard", "ramp_steps": None}
+"""The transition settings of a run from before they existed: the paper's hard switch."""
 """flags of how phase 1 begins; shown in the variant label where they vary."""
 UNUSED = {
     "off": (*AUTO_KEYS, "switch_step", "reset_on_switch", *TRANSITION_KEYS),
@@ -109,8 +111,8 @@ def load_run(path: Path) -> Run:
         settings["w_c"] = spec.get("w_c")
     # Runs from before the switch rules, transitions and deadline used the paper rule, a hard
     # switch and no deadline.
-    settings.setdefault("transition", "hard")
-    settings.setdefault("ramp_steps", None)
+    for key, value in BEFORE_TRANSITIONS.items():
+        settings.setdefault(key, value)
     if settings.get("curriculum") == "auto":  # each rule's parameters: only the rule's own
         settings.setdefault("switch_deadline", None)
         rule = settings.setdefault("switch_rule", "paper")

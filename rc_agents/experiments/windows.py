@@ -5,6 +5,8 @@ r"""A run's course, window by window: means of its episodes per window of traini
         --show goal+0.25*progress success --label curriculum seed --switch
     python -m rc_agents.experiments.windows docs/results/runs/*walker-run*auto* \
         --from-switch --start -10000 --stop 50000 --width 10000 --show base action fit_loss
+    python -m rc_agents.experiments.windows docs/results/runs/*walker-run*auto* \
+        --from-switch --label transition --mean --switch
 
 Each episode record of a run's metrics log belongs to the window ``(w, w + width]`` its last step
 falls in (``w`` from ``--start`` to ``--stop``; with ``--from-switch`` counted from the run's own
@@ -21,8 +23,11 @@ keys), a column per window, and in each cell the mean over the window's episodes
 - ``fit_loss``: the mean fit loss J of the window's curriculum checks (the iteration records).
 
 ``--switch`` adds the step of the run's switch and the first check whose fit loss was below the
-auto rule's threshold (both in k steps). It reads unfinished runs too: a run still training shows
-the windows it has reached.
+auto rule's threshold (both in k steps). ``--mean`` folds the runs that share every ``--label``
+(label by task and transition, not by seed) into one row: a column of how many runs, and in each
+cell the mean ± sample std over those runs of their window means (a run without episodes in a
+window is left out of it). It reads unfinished runs too: a run still training shows the windows
+it has reached.
 """
 
 from __future__ import annotations
@@ -37,12 +42,15 @@ from typing import Annotated, Any
 
 import tyro
 
+from rc_agents.experiments.grouping import BEFORE_TRANSITIONS, Stat
 from rc_agents.runlog import read_metrics
 
 Record = dict[str, Any]
 Mean = Callable[[list[Record], list[Record]], float | None]
 """a window's episodes and checks -> the mean of one quantity (None: no value)."""
 
+Cell = list[float | None]
+"""one window's mean of every --show quantity (None: no value)."""
 NAMED = {"return": "return", "report": "return_report", "base": "return_base", "length": "length"}
 SHARES = ("success", "outcome=")  # quantities printed as shares (two decimals)
 TERM = re.compile(r"\s*(?:([0-9.eE-]+)\s*\*\s*)?([A-Za-z_][A-Za-z0-9_]*)\s*")
@@ -71,6 +79,8 @@ class WindowsArgs:
     """config keys that label a row (``name``: the run folder; ``env_kwargs.base_terms``, ...)."""
     switch: bool = False
     """add the switch step and the first check below the threshold."""
+    mean: bool = False
+    """one row per distinct --label: mean ± std over its runs, with their number."""
 
 
 @dataclass(frozen=True)
@@ -103,13 +113,15 @@ class RunLog:
 
     def label(self, key: str) -> str | None:
         """Config key ``key`` as text (``a.b``: key ``b`` of dict ``a``; ``name``: the folder);
-        None where the run's config does not set it."""
+        None where the run's config does not set it (``transition``: ``hard`` for a run from
+        before the transitions)."""
         if key == "name":
             return self.path.name
         value: Any = self.config
         for part in key.split("."):
             if not isinstance(value, dict) or part not in value:
-                return None
+                old = BEFORE_TRANSITIONS.get(key)
+                return None if old is None else str(old)
             value = value[part]
         return str(value)
 
@@ -186,18 +198,34 @@ def _steps(step: int) -> str:
     return f"{step / 1000:g}".replace("-", "−")
 
 
-def _k(step: int | None) -> str:
-    return "–" if step is None else f"{_steps(step)}k"
+def _digits(name: str) -> int:
+    return 2 if name.startswith(SHARES) else 1
 
 
-def _cell(values: list[float | None], names: Sequence[str]) -> str:
-    if all(v is None for v in values):
-        return "–"
+def _cell(cells: list[Cell], names: Sequence[str]) -> str:
+    """Mean ± std over runs of each quantity of one window (the mean alone from one run);
+    ``(k/n)`` where only k of the n runs have a value in the window."""
     shown = []
-    for value, name in zip(values, names, strict=True):
-        digits = 2 if name.startswith(SHARES) else 1
-        shown.append("–" if value is None else f"{value:.{digits}f}")
-    return " / ".join(shown)
+    for i, name in enumerate(names):
+        stat = Stat.of(c[i] for c in cells if c[i] is not None)
+        if stat is None:
+            shown.append("–")
+        else:
+            d = _digits(name)
+            shown.append(f"{stat.mean:.{d}f}" + (f" ± {stat.std:.{d}f}" if stat.n > 1 else ""))
+    present = sum(any(v is not None for v in c) for c in cells)
+    if present == 0:
+        return "–"
+    return " / ".join(shown) + ("" if present == len(cells) else f" ({present}/{len(cells)})")
+
+
+def _k(steps: list[int | None]) -> str:
+    """Mean ± std of the runs' steps in k, ``(k/n)`` where only k of the n runs have one."""
+    stat = Stat.of(s / 1000 for s in steps if s is not None)
+    if stat is None:
+        return "–"
+    text = f"{round(stat.mean, 1):g}" + (f" ± {round(stat.std, 1):g}" if stat.n > 1 else "") + "k"
+    return text if stat.n == len(steps) else f"{text} ({stat.n}/{len(steps)})"
 
 
 def _check_args(args: WindowsArgs) -> None:
@@ -243,26 +271,39 @@ def window_table(args: WindowsArgs) -> str:
         stop = max(run.total - offset for run, offset in zip(runs, offsets, strict=True))
     starts = range(args.start, stop, args.width)
 
-    header = [*args.label]
-    if args.switch:
-        header += ["switch", "first J < Γ"]
-    header += [f"{_steps(w)}–{_steps(min(w + args.width, stop))}k" for w in starts]
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    for run, offset, row_means, row_labels in zip(runs, offsets, means, labels, strict=True):
-        cells = ["–" if label is None else label for label in row_labels]
-        if args.switch:
-            cells += [_k(run.switch_step), _k(run.first_below)]
+    windows: list[list[Cell]] = []  # a run's cells, window by window
+    for run, offset, row_means in zip(runs, offsets, means, strict=True):
+        windows.append([])
         for w in starts:
             low, high = offset + w, offset + min(w + args.width, stop)
             episodes = [e for e in run.episodes if low < e["step"] <= high]
             checks = [c for c in run.checks if low < c["step"] <= high]
-            cells.append(_cell([mean(episodes, checks) for mean in row_means], args.show))
+            windows[-1].append([mean(episodes, checks) for mean in row_means])
+
+    header = [*args.label, *(["runs"] if args.mean else [])]
+    if args.switch:
+        header += ["switch", "first J < Γ"]
+    header += [f"{_steps(w)}–{_steps(min(w + args.width, stop))}k" for w in starts]
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    rows: dict[tuple, list[int]] = {}  # a row's labels -> its runs (one each without --mean)
+    for i, row_labels in enumerate(labels):
+        key = tuple("–" if label is None else label for label in row_labels)
+        rows.setdefault(key if args.mean else (*key, i), []).append(i)
+    for key, members in rows.items():
+        cells = list(key[: len(args.label)])
+        if args.mean:
+            cells.append(str(len(members)))
+        if args.switch:
+            cells += [_k([runs[i].switch_step for i in members])]
+            cells += [_k([runs[i].first_below for i in members])]
+        cells += [_cell([windows[i][j] for i in members], args.show) for j in range(len(starts))]
         lines.append("| " + " | ".join(cells) + " |")
     over = "the episodes (fit_loss: the checks)" if "fit_loss" in args.show else "the episodes"
     since = " from each run's switch" if args.from_switch else ""
     caption = (
         f"Cells: {' / '.join(args.show)}, means over {over} that ended in each window of "
-        f"{args.width / 1000:g}k steps{since}."
+        f"{args.width / 1000:g}k steps{since}"
+        + ("; mean ± std over each row's runs." if args.mean else ".")
     )
     return "\n".join([*lines, "", caption])
 

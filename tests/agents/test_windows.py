@@ -119,6 +119,28 @@ def test_windows_from_each_runs_switch_with_the_fit_loss_of_its_checks(tmp_path)
         window_table(WindowsArgs(runs=[str(early), str(off)], from_switch=True))
 
 
+def test_mean_folds_the_runs_of_a_label_into_mean_and_std(tmp_path):
+    def checks(switch):
+        return [{"step": 100, "iteration": 1, "below": 1, "switch_step": switch}]
+
+    a = write_run(tmp_path, "a", [episode(50, progress=4.0), episode(150, goal=100.0, outcome="goal")],
+                  iterations=checks(100))  # fmt: skip
+    b = write_run(tmp_path, "b", [episode(60, progress=8.0)], iterations=checks(None), seed=2)
+    c = write_run(tmp_path, "c", [episode(70, progress=40.0)], curriculum="off", seed=3)
+    args = WindowsArgs(runs=[str(a), str(c), str(b)], width=100, stop=200, show=["base", "success"],
+                       label=["curriculum"], mean=True, switch=True)  # fmt: skip
+    lines = window_table(args).splitlines()
+    assert lines[0] == "| curriculum | runs | switch | first J < Γ | 0–0.1k | 0.1–0.2k |"
+    # auto: r_b 1 and 2 over the first window (std 0.71), only a has an episode in the second;
+    # one of its two runs switched, both were below Γ at 100
+    assert (
+        lines[2]
+        == "| auto | 2 | 0.1k (1/2) | 0.1 ± 0k | 1.5 ± 0.7 / 0.00 ± 0.00 | 100.0 / 1.00 (1/2) |"
+    )
+    assert lines[3] == "| off | 1 | – | – | 10.0 / 0.00 | – |"
+    assert len(lines) == 6 and lines[-1].endswith("mean ± std over each row's runs.")
+
+
 @pytest.mark.parametrize(
     "kwargs, message",
     [
