@@ -332,6 +332,11 @@ def show_value(value: Any) -> str:
     return value if isinstance(value, str) else json.dumps(value, sort_keys=True)
 
 
+def k_steps(step: float) -> str:
+    """A step count in thousands: ``12500`` -> ``12.5k``, ``-10000`` -> ``−10k``."""
+    return f"{step / 1000:g}k".replace("-", "−")
+
+
 @dataclass
 class Labels:
     """Labels of the groups of one (algo, family): which settings tell them apart.
@@ -432,7 +437,7 @@ def _fraction(step: Any, total: Any) -> str:
         ratio = total / step
         if abs(ratio - round(ratio)) < 0.01 * ratio:
             return f"T/{round(ratio)}"
-    return f"{step / 1000:g}k" if isinstance(step, (int, float)) else str(step)
+    return k_steps(step) if isinstance(step, (int, float)) else str(step)
 
 
 def variant_order(group: Group) -> tuple:

@@ -17,6 +17,7 @@ from typing import Any
 
 from rc_agents import rc_sac, rc_td3
 from rc_agents.curriculum import RewardCurriculum, scale_free_margin
+from rc_agents.experiments.grouping import k_steps
 from rc_agents.experiments.scores import registered_bounds
 from rc_envs.spec import RewardSpec
 
@@ -115,17 +116,13 @@ def replay(run: LoggedRun, fractions: Sequence[float] = FRACTIONS) -> Replay | N
     return Replay(run, gamma, value_range, switch, checks[-1][0], fires)
 
 
-def _k(step: int) -> str:
-    return f"{step / 1000:g}k"
-
-
 def _cell(replay: Replay, label: str) -> str:
     if label not in replay.fires:
         return "–"
     step = replay.fires[label]
     if step is not None:
-        return _k(step)
-    return f"> {_k(replay.last_step)}" if replay.logged_switch is not None else "never"
+        return k_steps(step)
+    return f"> {k_steps(replay.last_step)}" if replay.logged_switch is not None else "never"
 
 
 def replay_table(runs: Iterable[LoggedRun], fractions: Sequence[float] = FRACTIONS) -> str | None:
@@ -139,7 +136,7 @@ def replay_table(runs: Iterable[LoggedRun], fractions: Sequence[float] = FRACTIO
     for r in sorted(replays, key=lambda r: (r.run.algo, r.run.task, r.run.name)):
         run = r.run
         span = "–" if r.value_range is None else f"{r.value_range[0]:g} … {r.value_range[1]:g}"
-        logged = _k(r.logged_switch) if r.logged_switch is not None else "none"
+        logged = k_steps(r.logged_switch) if r.logged_switch is not None else "none"
         row = [
             run.algo, run.task, run.name, str(run.seed),
             f"{r.gamma:g}", span, logged, *(_cell(r, label) for label in labels),

@@ -31,6 +31,7 @@ from rc_agents.experiments.grouping import (
     base_return,
     comparisons,
     constraint_return,
+    k_steps,
     partitions,
     show_value,
     task_name,
@@ -89,7 +90,7 @@ def _report_w_c(groups: Iterable[Group]) -> str:
 
 def _window(groups: Iterable[Group]) -> str:
     windows = sorted({int(g.settings.get("summary_window", 50_000)) for g in groups})
-    return " / ".join(f"{w / 1000:g}k" for w in windows)
+    return " / ".join(k_steps(w) for w in windows)
 
 
 def dm_table(groups: list[Group], algo: str) -> str | None:

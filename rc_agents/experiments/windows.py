@@ -42,7 +42,7 @@ from typing import Annotated, Any
 
 import tyro
 
-from rc_agents.experiments.grouping import BEFORE_TRANSITIONS, Stat
+from rc_agents.experiments.grouping import BEFORE_TRANSITIONS, Stat, k_steps
 from rc_agents.runlog import read_metrics
 
 Record = dict[str, Any]
@@ -194,8 +194,9 @@ def _mean(values: list[float]) -> float | None:
     return sum(values) / len(values) if values else None
 
 
-def _steps(step: int) -> str:
-    return f"{step / 1000:g}".replace("-", "−")
+def _span(low: int, high: int) -> str:
+    """A window's column: ``−50–0k``."""
+    return f"{k_steps(low).removesuffix('k')}–{k_steps(high)}"
 
 
 def _digits(name: str) -> int:
@@ -283,7 +284,7 @@ def window_table(args: WindowsArgs) -> str:
     header = [*args.label, *(["runs"] if args.mean else [])]
     if args.switch:
         header += ["switch", "first J < Γ"]
-    header += [f"{_steps(w)}–{_steps(min(w + args.width, stop))}k" for w in starts]
+    header += [_span(w, min(w + args.width, stop)) for w in starts]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     rows: dict[tuple, list[int]] = {}  # a row's labels -> its runs (one each without --mean)
     for i, row_labels in enumerate(labels):
@@ -302,7 +303,7 @@ def window_table(args: WindowsArgs) -> str:
     since = " from each run's switch" if args.from_switch else ""
     caption = (
         f"Cells: {' / '.join(args.show)}, means over {over} that ended in each window of "
-        f"{args.width / 1000:g}k steps{since}"
+        f"{k_steps(args.width)} steps{since}"
         + ("; mean ± std over each row's runs." if args.mean else ".")
     )
     return "\n".join([*lines, "", caption])
