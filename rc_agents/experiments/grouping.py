@@ -43,9 +43,9 @@ RC_KEYS = ("switch_rule", "switch_threshold", "switch_fraction", "switch_patienc
 AUTO_KEYS = (*RC_KEYS, "switch_deadline")
 """flags of the auto switch only (a deadline is labelled as one of the phases)."""
 TRANSITION_KEYS = ("transition", "ramp_steps")
+"""flags of how phase 1 begins; shown in the variant label where they vary."""
 BEFORE_TRANSITIONS = {"transition": "hard", "ramp_steps": None}
 """The transition settings of a run from before they existed: the paper's hard switch."""
-"""flags of how phase 1 begins; shown in the variant label where they vary."""
 UNUSED = {
     "off": (*AUTO_KEYS, "switch_step", "reset_on_switch", *TRANSITION_KEYS),
     "auto": ("switch_step",),

@@ -26,7 +26,7 @@ keys), a column per window, and in each cell the mean over the window's episodes
 auto rule's threshold (both in k steps). ``--mean`` folds the runs that share every ``--label``
 (label by task and transition, not by seed) into one row: a column of how many runs, and in each
 cell the mean ± sample std over those runs of their window means (a run without episodes in a
-window is left out of it). It reads unfinished runs too: a run still training shows the windows
+window is left out of it, and the cell says ``(k/n)``: k of the row's n runs). It reads unfinished runs too: a run still training shows the windows
 it has reached.
 """
 
@@ -286,12 +286,12 @@ def window_table(args: WindowsArgs) -> str:
         header += ["switch", "first J < Γ"]
     header += [_span(w, min(w + args.width, stop)) for w in starts]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    rows: dict[tuple, list[int]] = {}  # a row's labels -> its runs (one each without --mean)
-    for i, row_labels in enumerate(labels):
-        key = tuple("–" if label is None else label for label in row_labels)
-        rows.setdefault(key if args.mean else (*key, i), []).append(i)
-    for key, members in rows.items():
-        cells = list(key[: len(args.label)])
+    shown = [["–" if label is None else label for label in row] for row in labels]
+    rows: dict[Any, list[int]] = {}  # a row's runs: those of one label with --mean, else one
+    for i, row_labels in enumerate(shown):
+        rows.setdefault(tuple(row_labels) if args.mean else i, []).append(i)
+    for members in rows.values():
+        cells = list(shown[members[0]])
         if args.mean:
             cells.append(str(len(members)))
         if args.switch:
