@@ -25,9 +25,11 @@ $(VENV)/.installed: pyproject.toml Makefile
 demo: venv
 	$(PY) -m rc_agents.experiments.demo
 
-# pytest exits 5 when it collects nothing: an empty selection must not pass.
+# pytest exits 5 when it collects nothing: an empty selection must not pass. The fast suite runs on
+# TEST_WORKERS processes (pytest-xdist; `auto`: one a core, `0`: in this process).
+TEST_WORKERS ?= auto
 test: venv
-	$(PY) -m pytest -q -m "not slow and not benchmark" --benchmark-disable; \
+	$(PY) -m pytest -q -n $(TEST_WORKERS) -m "not slow and not benchmark" --benchmark-disable; \
 	  rc=$$?; if [ $$rc -eq 5 ]; then echo "no tests collected" >&2; exit 1; fi; exit $$rc
 
 test-slow: venv
