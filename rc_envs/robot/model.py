@@ -160,7 +160,6 @@ class RobotWorld:
             [m.body_mocapid[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, n)] for n in movers]
         )
         self.robot_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "robot")
-        self.robot_geom = gid("robot")
         # The broadphase filters whole bodies by the OR of their geoms' bits, fixed at compile time
         # while every pool geom was still switched off: switch the pools' bodies on.
         for body in {0, *m.geom_bodyid[self.mover_geom_ids].tolist()}:
