@@ -26,8 +26,8 @@ keys), a column per window, and in each cell the mean over the window's episodes
 auto rule's threshold (both in k steps). ``--mean`` folds the runs that share every ``--label``
 (label by task and transition, not by seed) into one row: a column of how many runs, and in each
 cell the mean ± sample std over those runs of their window means (a run without episodes in a
-window is left out of it, and the cell says ``(k/n)``: k of the row's n runs). It reads unfinished runs too: a run still training shows the windows
-it has reached.
+window is left out of it, and the cell says ``(k/n)``: k of the row's n runs). It reads
+unfinished runs too: a run still training shows the windows it has reached.
 """
 
 from __future__ import annotations
