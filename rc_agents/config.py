@@ -21,6 +21,7 @@ import torch
 
 import rc_envs.kwargs
 from rc_agents.curriculum import RULES, TRANSITIONS, is_step_count
+from rc_agents.heads import CRITICS, HEAD_LOSSES
 
 
 @dataclass
@@ -80,6 +81,13 @@ class TrainArgs:
     linearly from r_b's to r's, i.e. w_c rises from 0, over --ramp-steps env steps)."""
     ramp_steps: int | None = None
     """K: env steps of the ramp after the switch (default 100000; --transition ramp only)."""
+    critic: Literal["scalar", "decomposed"] = "scalar"
+    """scalar (the paper: one value of r_cr) or decomposed (one value head per reward term, each
+    trained on its own term from step 0; every use of a value takes w . Q at the curriculum's
+    current weights, so a switch does not invalidate the critic). See docs/agents.md."""
+    head_loss: Literal["sum", "range"] | None = None
+    """how the decomposed critic's per-head squared errors add up: sum, or range (each weighed by
+    (R_max / R_i)^2, R_i the span of term i's discounted return from its bounds; default sum)."""
     eval_every: int = 100
     """deterministic evaluation every this many iterations (0: never)."""
     eval_episodes: int = 5
@@ -113,6 +121,7 @@ class ConfigError(ValueError):
 
 DEFAULT_SWITCH_FRACTION = 0.05  # the paper's TD3 thresholds are about 5 % of V+ (docs/agents.md)
 DEFAULT_RAMP_STEPS = 100_000
+DEFAULT_HEAD_LOSS = "sum"
 
 # Flags accepted next to --resume: the output flags, and the device (which changes the last bits).
 RESUMABLE_FLAGS = ("resume", "progress", "print_every", "device")
@@ -212,6 +221,20 @@ def check_common(args: TrainArgs) -> None:
     if args.curriculum == "off" and args.reset_on_switch != "none":
         raise ConfigError("--reset-on-switch needs a curriculum that switches (auto or static)")
     check_switch_flags(args)
+    check_critic_flags(args)
+
+
+def check_critic_flags(args: TrainArgs) -> None:
+    """``--critic`` and ``--head-loss``: known values, and the head loss only where it acts."""
+    if args.critic not in CRITICS:
+        raise ConfigError(f"--critic must be one of {list(CRITICS)}, got {args.critic!r}")
+    if args.head_loss is not None:
+        if args.head_loss not in HEAD_LOSSES:
+            raise ConfigError(
+                f"--head-loss must be one of {list(HEAD_LOSSES)}, got {args.head_loss!r}"
+            )
+        if args.critic != "decomposed":
+            raise ConfigError("--head-loss is used only with --critic decomposed")
 
 
 def check_switch_flags(args: TrainArgs) -> None:
@@ -257,9 +280,12 @@ def resolve_switch(args: TrainArgs, family: str | None, paper_threshold: float |
 
     ``paper_threshold`` is the algorithm's Gamma for ``family`` (None where the paper gives none).
     The auto switch without a rule takes ``paper`` when a threshold is given or known, else
-    ``scale-free``; a ramp without ``--ramp-steps`` takes ``DEFAULT_RAMP_STEPS``.
+    ``scale-free``; a ramp without ``--ramp-steps`` takes ``DEFAULT_RAMP_STEPS``; the decomposed
+    critic without ``--head-loss`` takes ``DEFAULT_HEAD_LOSS``.
     """
     updates: dict[str, Any] = {}
+    if args.critic == "decomposed" and args.head_loss is None:
+        updates["head_loss"] = DEFAULT_HEAD_LOSS
     if args.transition == "ramp" and args.ramp_steps is None:
         updates["ramp_steps"] = DEFAULT_RAMP_STEPS
     if args.curriculum == "auto":

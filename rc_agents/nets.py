@@ -25,12 +25,15 @@ class TwinCritic(nn.Module):
 
     Layer ``l`` of member ``i`` computes ``h @ weight[l][i] + bias[l][i]``; all members run in one
     ``torch.baddbmm`` per layer, so TD3's and SAC's twin critics cost about the ops of one MLP.
-    Each member is initialised like a stack of ``nn.Linear`` layers.
+    Each member is initialised like a stack of ``nn.Linear`` layers. ``heads`` is the width of
+    the last layer: 1 for a scalar critic, one value per reward term for a decomposed one.
     """
 
-    def __init__(self, in_dim: int, hidden: Sequence[int] = (256, 256), n: int = 2):
+    def __init__(self, in_dim: int, hidden: Sequence[int] = (256, 256), n: int = 2, heads: int = 1):
         super().__init__()
-        dims = [in_dim, *hidden, 1]
+        if heads < 1:
+            raise ValueError(f"a critic needs at least one value head, got {heads}")
+        dims = [in_dim, *hidden, heads]
         self.n = n
         self.weights = nn.ParameterList(
             nn.Parameter(torch.empty(n, d_in, d_out))
@@ -48,8 +51,8 @@ class TwinCritic(nn.Module):
                 b.uniform_(-bound, bound)
 
     def forward(self, x: torch.Tensor, member: int | None = None) -> torch.Tensor:
-        """``Q_i(x)`` of every member, shape ``(n, batch, 1)``, for ``x`` of shape ``(batch, in)``;
-        ``member=i`` evaluates member ``i`` alone (shape ``(1, batch, 1)``)."""
+        """``Q_i(x)`` of every member, shape ``(n, batch, heads)``, for ``x`` of shape
+        ``(batch, in)``; ``member=i`` evaluates member ``i`` alone (shape ``(1, batch, heads)``)."""
         n = self.n if member is None else 1
         h = x.expand(n, *x.shape).contiguous()  # bmm of a stride-0 batch is slower in backward
         last = len(self.weights) - 1

@@ -102,7 +102,15 @@ class Actor(nn.Module):
 
 
 class RCSAC:
-    """The networks, optimizers and update of RC-SAC."""
+    """The networks, optimizers and update of RC-SAC.
+
+    ``head_loss_weights`` picks the critic: None, the scalar critic of the paper (one head that
+    learns the soft value of r_cr); one weight per reward term, the decomposed critic (head i
+    learns term i, weighed by ``head_loss_weights[i]`` in the critic loss; ``rc_agents.heads``)
+    with one more head, of weight 1, for the entropy bonus. The bonus ``-alpha log pi`` belongs to
+    no term: in a head of its own every term head's target stays free of the curriculum's weights,
+    and ``Q_terms @ w + Q_entropy`` is exactly the soft value of the weighting.
+    """
 
     def __init__(
         self,
@@ -112,6 +120,7 @@ class RCSAC:
         high: np.ndarray,
         args: Args,
         device: str | torch.device = "cpu",
+        head_loss_weights: np.ndarray | None = None,
     ):
         self.args = args
         self.device = torch.device(device)
@@ -120,8 +129,15 @@ class RCSAC:
         )
         self.log_alpha_min = math.log(args.alpha_min)
         hidden = tuple(args.hidden)
+        self.decomposed = head_loss_weights is not None
+        loss_weights = [1.0] if head_loss_weights is None else [*head_loss_weights, 1.0]
+        self.head_loss_weights = torch.as_tensor(loss_weights, dtype=torch.float32).to(device)
+        heads = len(self.head_loss_weights)
+        # The entropy bonus is learnt by the last head (the only one of the scalar critic).
+        self._entropy_head = torch.zeros(heads, device=self.device)
+        self._entropy_head[-1] = 1.0
         self.actor = Actor(obs_dim, action_dim, low, high, hidden).to(self.device)
-        self.critic = TwinCritic(obs_dim + action_dim, hidden).to(self.device)  # Q1 and Q2
+        self.critic = TwinCritic(obs_dim + action_dim, hidden, heads=heads).to(self.device)
         self.critic_target = copy.deepcopy(self.critic)
         self.log_alpha = nn.Parameter(torch.tensor(math.log(args.alpha_init), device=self.device))
         self.updates = 0
@@ -156,26 +172,38 @@ class RCSAC:
     def alpha(self) -> float:
         return math.exp(self.log_alpha.item())
 
+    def head_rewards(
+        self, terms: torch.Tensor, weights: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """What the critic's heads learn, shape ``(batch, heads)``, and the weights ``v`` that make
+        ``Q @ v`` the soft value of r_cr = terms @ weights: the scalar critic's one head learns
+        r_cr (``v = [1]``); the decomposed critic's heads learn the terms and, in the last head,
+        only the entropy bonus (``v = [weights, 1]``)."""
+        if self.decomposed:
+            no_reward = terms.new_zeros(terms.shape[0], 1)
+            return torch.cat([terms, no_reward], 1), torch.cat([weights, weights.new_ones(1)])
+        return (terms @ weights)[:, None], self._entropy_head
+
     def update(self, batch: dict[str, torch.Tensor], weights: torch.Tensor) -> None:
         """One gradient step on r_cr = terms @ weights (Eq. 2: r_b in phase 0, r in phase 1)."""
         a = self.args
         obs, actions = batch["obs"], batch["actions"]
         alpha = self.log_alpha.detach().exp()
-        reward = batch["terms"] @ weights
-        y = self.td_target(reward, batch["terminated"], batch["next_obs"], alpha)
+        rewards, v = self.head_rewards(batch["terms"], weights)
+        y = self.td_target(rewards, batch["terminated"], batch["next_obs"], alpha, v)
 
-        # Critic: J_Q = sum_i MSE(Q_i(s, a), y).
-        q = self.critic(torch.cat([obs, actions], 1))  # (2, batch, 1)
-        critic_loss = (q - y).pow(2).mean(dim=(1, 2)).sum()
+        # Critic: J_Q = sum_i MSE(Q_i(s, a), y), each head's error weighed (one head: the paper's).
+        q = self.critic(torch.cat([obs, actions], 1))  # (2, batch, heads)
+        critic_loss = ((q - y).pow(2).mean(dim=1) @ self.head_loss_weights).sum()
         self.critic_opt.zero_grad()
         critic_loss.backward()
         self.critic_opt.step()
 
-        # Actor: J_pi = mean(alpha log pi(a~|s) - min_i Q_i(s, a~)), a~ reparameterised; the critic
-        # is a constant here, so no critic gradients are computed.
+        # Actor: J_pi = mean(alpha log pi(a~|s) - min_i Q_i(s, a~) @ v), a~ reparameterised; the
+        # critic is a constant here, so no critic gradients are computed.
         self.critic.requires_grad_(False)
         pi_action, logp = self.actor(obs)
-        q_pi = self.critic(torch.cat([obs, pi_action], 1)).amin(0)
+        q_pi = (self.critic(torch.cat([obs, pi_action], 1)) @ v).amin(0)[:, None]  # (batch, 1)
         actor_loss = (alpha * logp - q_pi).mean()
         self.actor_opt.zero_grad()
         actor_loss.backward()
@@ -201,17 +229,22 @@ class RCSAC:
     @torch.no_grad()
     def td_target(
         self,
-        reward: torch.Tensor,
+        rewards: torch.Tensor,
         terminated: torch.Tensor,
         next_obs: torch.Tensor,
         alpha: torch.Tensor,
+        v: torch.Tensor,
     ) -> torch.Tensor:
-        """y = r_cr + gamma (1 - terminated) [min_i Q_targ,i(s', a~') - alpha log pi(a~'|s')]."""
+        """y = rewards + gamma (1 - terminated) [Q_targ,j(s', a~') - alpha log pi(a~'|s') e], shape
+        ``(batch, heads)``: j the twin of lower value ``Q_targ,j @ v`` per sample (one head: SAC's
+        min of the twins), ``e`` the entropy head (the scalar critic's only head)."""
         next_action, next_logp = self.actor(next_obs)
-        q_next = self.critic_target(torch.cat([next_obs, next_action], 1)).amin(0)
+        q_next = self.critic_target(torch.cat([next_obs, next_action], 1))  # (2, batch, heads)
+        lower = (q_next @ v).argmin(0)  # (batch,)
+        q_next = q_next[lower, torch.arange(q_next.shape[1], device=self.device)]
         # Bootstrap through truncation: only true terminal states stop it.
-        return reward[:, None] + self.args.gamma * (1.0 - terminated)[:, None] * (
-            q_next - alpha * next_logp
+        return rewards + self.args.gamma * (1.0 - terminated)[:, None] * (
+            q_next - alpha * next_logp * self._entropy_head
         )
 
     def end_iteration(self) -> dict[str, float | None]:
@@ -275,7 +308,9 @@ def main(args: Args) -> dict:
     """Train RC-SAC; returns the run's summary (also in ``runs/<run_name>/summary.json``)."""
     run = Session.start(args, "rc_sac", DEFAULTS, check=check_args)
     args = run.args
-    agent = RCSAC(run.obs_dim, run.action_dim, run.low, run.high, args, run.device)
+    agent = RCSAC(
+        run.obs_dim, run.action_dim, run.low, run.high, args, run.device, run.head_loss_weights
+    )
     run.restore(agent)
     while not run.done:
         run.collect(agent.explore)

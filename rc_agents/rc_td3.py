@@ -99,7 +99,12 @@ class Actor(nn.Module):
 
 
 class RCTD3:
-    """The networks, optimizers and update of RC-TD3."""
+    """The networks, optimizers and update of RC-TD3.
+
+    ``head_loss_weights`` picks the critic: None, the scalar critic of the paper (one head that
+    learns r_cr); one weight per reward term, the decomposed critic (head i learns term i, its
+    squared error weighed by ``head_loss_weights[i]``; ``rc_agents.heads``).
+    """
 
     def __init__(
         self,
@@ -109,16 +114,22 @@ class RCTD3:
         high: np.ndarray,
         args: Args,
         device: str | torch.device = "cpu",
+        head_loss_weights: np.ndarray | None = None,
     ):
         self.args = args
         self.device = torch.device(device)
         hidden = tuple(args.hidden)
         self._low, self._high = np.asarray(low, np.float32), np.asarray(high, np.float32)
         self._noise_scale = (self._high.astype(np.float64) - self._low) / 2
+        self.decomposed = head_loss_weights is not None
+        loss_weights = [1.0] if head_loss_weights is None else head_loss_weights
+        self.head_loss_weights = torch.as_tensor(loss_weights, dtype=torch.float32).to(device)
+        heads = len(self.head_loss_weights)
         self.actor = Actor(obs_dim, action_dim, low, high, hidden).to(self.device)
-        self.critic = TwinCritic(obs_dim + action_dim, hidden).to(self.device)  # Q1 and Q2
+        self.critic = TwinCritic(obs_dim + action_dim, hidden, heads=heads).to(self.device)
         self.actor_target = copy.deepcopy(self.actor)
         self.critic_target = copy.deepcopy(self.critic)
+        self._one = torch.ones(1, device=self.device)
         self.updates = 0
         self._make_optimizers()
         self._last_fit: float | None = None
@@ -146,16 +157,27 @@ class RCTD3:
         a = self.act(obs) + rng.normal(0.0, sigma * self._noise_scale)
         return np.clip(a, self._low, self._high).astype(np.float32)
 
+    def head_rewards(
+        self, terms: torch.Tensor, weights: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """What the critic's heads learn, shape ``(batch, heads)``, and the weights ``v`` that make
+        ``Q @ v`` the value of r_cr = terms @ weights: the scalar critic's one head learns r_cr
+        (``v = [1]``), the decomposed critic's heads learn the terms themselves (``v = weights``)."""
+        if self.decomposed:
+            return terms, weights
+        return (terms @ weights)[:, None], self._one
+
     def update(self, batch: dict[str, torch.Tensor], weights: torch.Tensor) -> None:
         """One gradient step on r_cr = terms @ weights (Eq. 2: r_b in phase 0, r in phase 1)."""
         a = self.args
         obs, actions, next_obs = batch["obs"], batch["actions"], batch["next_obs"]
-        reward = batch["terms"] @ weights
-        y = self.td_target(reward, batch["terminated"], next_obs)
+        rewards, v = self.head_rewards(batch["terms"], weights)
+        y = self.td_target(rewards, batch["terminated"], next_obs, v)
 
-        # Critic: J_Q = sum_i MSE(Q_i(s, a), y) (Eq. 3).
-        q = self.critic(torch.cat([obs, actions], 1))  # (2, batch, 1)
-        critic_loss = (q - y).pow(2).mean(dim=(1, 2)).sum()
+        # Critic: J_Q = sum_i MSE(Q_i(s, a), y) (Eq. 3), each head's error weighed (one head:
+        # the paper's loss).
+        q = self.critic(torch.cat([obs, actions], 1))  # (2, batch, heads)
+        critic_loss = ((q - y).pow(2).mean(dim=1) @ self.head_loss_weights).sum()
         self.critic_opt.zero_grad()
         critic_loss.backward()
         self.critic_opt.step()
@@ -163,12 +185,12 @@ class RCTD3:
         self._critic_n += 1
         self.updates += 1
 
-        # Actor, every policy_delay critic steps: J_pi = -mean Q1(s, pi(s)) (Eq. 4); the critic
-        # is a constant here, so no critic gradients are computed.
+        # Actor, every policy_delay critic steps: J_pi = -mean Q1(s, pi(s)) (Eq. 4), the value of
+        # r_cr at the current weights; the critic is a constant here, so no critic gradients.
         if self.updates % a.policy_delay == 0:
             self.critic.requires_grad_(False)
             pi = self.actor(obs)
-            q1_pi = self.critic(torch.cat([obs, pi], 1), member=0)
+            q1_pi = self.critic(torch.cat([obs, pi], 1), member=0)[0] @ v  # (batch,)
             actor_loss = -q1_pi.mean()
             self.actor_opt.zero_grad()
             actor_loss.backward()
@@ -182,19 +204,30 @@ class RCTD3:
 
     @torch.no_grad()
     def td_target(
-        self, reward: torch.Tensor, terminated: torch.Tensor, next_obs: torch.Tensor
+        self,
+        rewards: torch.Tensor,
+        terminated: torch.Tensor,
+        next_obs: torch.Tensor,
+        v: torch.Tensor,
     ) -> torch.Tensor:
-        """y = r_cr + gamma (1 - terminated) min_i Q_targ,i(s', a~'), shape ``(batch, 1)``, with
-        a~' = pi_targ(s') + clip(N(0, sigma~), -c, c) in units of the action half-range."""
+        """y = rewards + gamma (1 - terminated) Q_targ,j(s', a~'), shape ``(batch, heads)``, with
+        a~' = pi_targ(s') + clip(N(0, sigma~), -c, c) in units of the action half-range and j the
+        twin of lower value ``Q_targ,j @ v`` per sample (one head: TD3's min of the twins).
+
+        The twin is chosen by the weighted value, not head by head: then ``y @ v`` is exactly TD3's
+        target of r_cr, while a per-term minimum would stack the pessimism of every head and pick
+        the higher twin for a term of negative weight."""
         a = self.args
         noise = torch.randn(next_obs.shape[0], self.actor.low.shape[0], device=self.device)
         noise = (noise * a.policy_noise).clamp(-a.noise_clip, a.noise_clip)
         next_actions = self.actor_target(next_obs) + noise * self.actor.action_scale
         # Clamp with the full low/high vectors, not low[0]/high[0] (cleanrl #196).
         next_actions = torch.clamp(next_actions, self.actor.low, self.actor.high)
-        q_next = self.critic_target(torch.cat([next_obs, next_actions], 1)).amin(0)
+        q_next = self.critic_target(torch.cat([next_obs, next_actions], 1))  # (2, batch, heads)
+        lower = (q_next @ v).argmin(0)  # (batch,)
+        q_next = q_next[lower, torch.arange(q_next.shape[1], device=self.device)]
         # Bootstrap through truncation: only true terminal states stop it.
-        return reward[:, None] + a.gamma * (1.0 - terminated)[:, None] * q_next
+        return rewards + a.gamma * (1.0 - terminated)[:, None] * q_next
 
     def end_iteration(self) -> dict[str, float | None]:
         """Means of the iteration's losses: ``actor_loss`` (what the actor optimiser minimised),
@@ -249,7 +282,9 @@ def main(args: Args) -> dict:
     """Train RC-TD3; returns the run's summary (also in ``runs/<run_name>/summary.json``)."""
     run = Session.start(args, "rc_td3", DEFAULTS, check=check_args)
     args = run.args
-    agent = RCTD3(run.obs_dim, run.action_dim, run.low, run.high, args, run.device)
+    agent = RCTD3(
+        run.obs_dim, run.action_dim, run.low, run.high, args, run.device, run.head_loss_weights
+    )
     run.restore(agent)
 
     sigma_end = args.exploration_noise

@@ -55,6 +55,7 @@ from rc_agents.config import (
 from rc_agents.curriculum import RewardCurriculum, scale_free_margin
 from rc_agents.envs import EnvError, EpisodeTracker, checked_terms, make_env, reward_family
 from rc_agents.evaluation import evaluate
+from rc_agents.heads import head_loss_weights
 from rc_agents.provenance import platform_record, same_platform
 from rc_agents.runlog import METRICS_FORMAT, RunLogger, summarize, write_json
 from rc_envs import reward_spec_of
@@ -181,6 +182,12 @@ class Session:
             deadline=args.switch_deadline,
             device=self.device,
         )
+        self.head_loss_weights = (
+            head_loss_weights(self.spec, args.gamma, args.head_loss)
+            if args.critic == "decomposed"
+            else None
+        )
+        """None for the scalar critic; the decomposed critic's weight of each term head's loss."""
         self.tracker = EpisodeTracker(self.spec)
         self.step = 0
         self.iteration = 0
@@ -273,6 +280,12 @@ class Session:
             raise ConfigError(
                 f"{e} (env family {family!r}); or pass --switch-threshold for the paper rule"
             ) from None
+        if args.critic == "decomposed":
+            try:
+                head_loss_weights(reward_spec_of(env), args.gamma, args.head_loss)
+            except ValueError as e:  # --head-loss range on terms without bounds
+                env.close()
+                raise ConfigError(f"{e}; or pass --head-loss sum") from None
         args = dataclasses.replace(args, device=str(device))
         if check is not None:
             try:

@@ -2,7 +2,7 @@
 turns a point into a command line (``command``).
 
 Each point gets the deterministic name
-``<algo>__<env>__<curriculum>[-ramp<K>]__<reset>__wc<w_c>[__<key>-<value>...]__s<seed>``. A point
+``<algo>__<env>__<curriculum>[-ramp<K>]__<reset>__wc<w_c>[__<key>-<value>...][__critic-decomposed]__s<seed>``. A point
 whose run directory has a ``summary.json`` is skipped, one with only a ``checkpoint.pt`` is resumed
 (``plan``). ``run_point`` runs one point to its end with the command derived when it starts, so a
 retried or requeued point resumes too: the local pool of ``rc_agents.experiments.sweep`` and the
@@ -32,6 +32,7 @@ ALGOS = ("rc_td3", "rc_sac")
 CURRICULA = ("auto", "static", "off")
 RESETS = ("none", "weights", "buffer")
 TRANSITIONS = ("hard", "ramp")
+CRITICS = ("scalar", "decomposed")
 # The package each non-local backend imports, and the extra that installs it.
 ENGINES = {"submitit": ("submitit", "slurm"), "ray": ("ray", "ray")}
 # Flags that only a backend reads: set for another backend they are an error.
@@ -65,6 +66,8 @@ class SweepArgs:
     """reset ablations (ignored for --curricula off)."""
     transitions: list[str] = field(default_factory=lambda: ["hard"])
     """how phase 1 begins: hard and/or ramp (ignored for --curricula off)."""
+    critics: list[str] = field(default_factory=lambda: ["scalar"])
+    """the agents' critic: scalar (the paper) and/or decomposed (one value head per term)."""
     ramp_steps: int = 100_000
     """K of every ramp point: env steps over which w_c rises after the switch."""
     env_kwargs: list[str] = field(default_factory=list)
@@ -112,6 +115,7 @@ class Point(NamedTuple):
     transition: str
     env_kwargs: tuple[tuple[str, str], ...]
     seed: int
+    critic: str = "scalar"
 
 
 def parse_grid_kwargs(specs: list[str]) -> list[tuple[tuple[str, str], ...]]:
@@ -143,6 +147,7 @@ def check(args: SweepArgs) -> None:
         ("curricula", args.curricula, CURRICULA),
         ("resets", args.resets, RESETS),
         ("transitions", args.transitions, TRANSITIONS),
+        ("critics", args.critics, CRITICS),
     ):
         unknown = set(values) - set(allowed)
         if unknown:
@@ -229,16 +234,16 @@ def points(args: SweepArgs) -> list[Point]:
     kwarg_grid = parse_grid_kwargs(args.env_kwargs)
     grid = itertools.product(
         args.seeds, args.algos, args.envs, args.w_c, kwarg_grid, args.curricula, args.resets,
-        args.transitions,
+        args.transitions, args.critics,
     )  # fmt: skip
-    for seed, algo, env, w_c, kwargs, curriculum, reset, transition in grid:
+    for seed, algo, env, w_c, kwargs, curriculum, reset, transition, critic in grid:
         if curriculum == "off":
             reset, transition = "none", "hard"
         steps = [None]
         if curriculum == "static":
             steps = [int(f * args.total_timesteps) for f in args.switch_fractions]
         for step in steps:
-            point = Point(algo, env, w_c, curriculum, reset, step, transition, kwargs, seed)
+            point = Point(algo, env, w_c, curriculum, reset, step, transition, kwargs, seed, critic)
             if point not in seen:
                 seen.add(point)
                 out.append(point)
@@ -251,9 +256,10 @@ def command(point: Point, args: SweepArgs) -> tuple[str, list[str]]:
     if point.transition == "ramp":
         label += f"-ramp{args.ramp_steps}"
     kwargs = "".join(f"__{k}-{v}" for k, v in point.env_kwargs)
+    critic = "" if point.critic == "scalar" else f"__critic-{point.critic}"
     name = (
         f"{point.algo}__{point.env.replace('/', '_')}__{label}__{point.reset}"
-        f"__wc{point.w_c:g}{kwargs}__s{point.seed}"
+        f"__wc{point.w_c:g}{kwargs}{critic}__s{point.seed}"
     )
     argv = [
         sys.executable, "-m", f"rc_agents.{point.algo}",
@@ -268,6 +274,8 @@ def command(point: Point, args: SweepArgs) -> tuple[str, list[str]]:
         argv += ["--transition", "ramp", "--ramp-steps", str(args.ramp_steps)]
     if point.env_kwargs:
         argv += ["--env-kwargs", *(f"{k}={v}" for k, v in point.env_kwargs)]
+    if point.critic != "scalar":
+        argv += ["--critic", point.critic]
     return name, argv + shlex.split(args.extra)
 
 

@@ -53,9 +53,12 @@ def make_agent(algo: str):
 
 
 def td_target(agent, reward, terminated, next_obs):
+    """The scalar critic's target of ``reward`` (one head, value weight 1)."""
+    one = torch.ones(1)
     if isinstance(agent, rc_sac.RCSAC):
-        return agent.td_target(reward, terminated, next_obs, agent.log_alpha.detach().exp())
-    return agent.td_target(reward, terminated, next_obs)
+        alpha = agent.log_alpha.detach().exp()
+        return agent.td_target(reward[:, None], terminated, next_obs, alpha, one)
+    return agent.td_target(reward[:, None], terminated, next_obs, one)
 
 
 @pytest.mark.parametrize("algo", ["td3", "sac"])

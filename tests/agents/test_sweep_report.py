@@ -60,6 +60,23 @@ def test_sweep_grids_transitions_and_names_the_ramp():
         grid.check(grid.SweepArgs(ramp_steps=-1))
 
 
+def test_sweep_grids_critics_and_names_the_decomposed_one():
+    args = grid.SweepArgs(
+        envs=["rc_envs/finger-spin-v0"], seeds=[1], curricula=["auto"],
+        critics=["scalar", "decomposed"], total_timesteps=500_000,
+    )  # fmt: skip
+    cmds = dict(grid.commands(args))
+    assert sorted(cmds) == [
+        "rc_td3__rc_envs_finger-spin-v0__auto__none__wc1__critic-decomposed__s1",
+        "rc_td3__rc_envs_finger-spin-v0__auto__none__wc1__s1",  # scalar: the names of before
+    ]
+    split = cmds["rc_td3__rc_envs_finger-spin-v0__auto__none__wc1__critic-decomposed__s1"]
+    assert split[split.index("--critic") + 1] == "decomposed"
+    assert "--critic" not in cmds["rc_td3__rc_envs_finger-spin-v0__auto__none__wc1__s1"]
+    with pytest.raises(SystemExit, match="critics"):
+        grid.check(grid.SweepArgs(critics=["vector"]))
+
+
 def test_sweep_skips_finished_runs_and_resumes_interrupted_ones(capsys, tmp_path):
     args = grid.SweepArgs(seeds=[1, 2, 3], curricula=["off"], runs_dir=str(tmp_path), dry_run=True)
     names = [n for n, _ in grid.commands(args)]

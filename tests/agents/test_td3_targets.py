@@ -28,7 +28,7 @@ def test_target_smoothing_noise_is_scaled_per_dimension():
         return forward(x)
 
     agent.critic_target.forward = spy
-    agent.td_target(torch.zeros(B), torch.zeros(B), torch.randn(B, OBS))
+    agent.td_target(torch.zeros(B, 1), torch.zeros(B), torch.randn(B, OBS), torch.ones(1))
     noise = seen["x"][:, OBS:] - torch.tensor([0.0, 1.0])
     # N(0, 0.2) clipped at 0.5, times the half-range (1, 2) of each dimension
     torch.testing.assert_close(noise.std(0), torch.tensor([0.2, 0.4]), rtol=0.05, atol=0)

@@ -70,8 +70,8 @@ def test_targets_use_base_reward_in_phase_0_and_full_reward_in_phase_1(algo):
     curriculum.observe(1, None)
     agent.update(batch, curriculum.weights())
     (reward0, _), (reward1, _) = seen
-    np.testing.assert_allclose(reward0.numpy(), r_b, rtol=1e-5, atol=1e-5)
-    np.testing.assert_allclose(reward1.numpy(), r, rtol=1e-5, atol=1e-5)
+    np.testing.assert_allclose(reward0[:, 0].numpy(), r_b, rtol=1e-5, atol=1e-5)
+    np.testing.assert_allclose(reward1[:, 0].numpy(), r, rtol=1e-5, atol=1e-5)
 
 
 @pytest.mark.parametrize("algo", ["td3", "sac"])
@@ -93,7 +93,7 @@ def test_td3_target_matches_hand_computation_and_stops_at_termination_only():
     agent = make_agent("td3", policy_noise=0.0)  # deterministic target action
     batch = make_batch()
     reward = batch["terms"] @ torch.tensor(SPEC.weights(), dtype=torch.float32)
-    target = agent.td_target(reward, batch["terminated"], batch["next_obs"])
+    target = agent.td_target(reward[:, None], batch["terminated"], batch["next_obs"], torch.ones(1))
     with torch.no_grad():
         a = agent.actor_target(batch["next_obs"])
         a = torch.max(torch.min(a, agent.actor.high), agent.actor.low)
@@ -119,7 +119,7 @@ def test_td3_target_actions_are_clamped_per_dimension():
 
     agent.critic_target.forward = spy
     batch = make_batch()
-    agent.td_target(torch.zeros(B), batch["terminated"], batch["next_obs"])
+    agent.td_target(torch.zeros(B, 1), batch["terminated"], batch["next_obs"], torch.ones(1))
     a = captured["actions"]
     assert a[:, 0].max() <= 1.0 and a[:, 1].max() <= 3.0
     assert a[:, 1].max() > 1.0  # the second dimension reaches beyond high[0]
