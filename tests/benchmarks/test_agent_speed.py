@@ -9,7 +9,8 @@ make the minimum robust to other jobs on a shared machine.
 
 ``test_reweight_cost`` checks the curriculum's target: an RC update (sample the term vectors, ``r =
 terms @ curriculum.weights()``, TD target, losses, steps) costs <= 2 % more than the same update on
-a buffer that stores the scalar reward. ``test_speed_ratios`` (last in the file) turns the best
+a buffer that stores the scalar reward; ``test_decomposed_critic_cost`` that the decomposed critic
+(one value head per term) costs <= 5 % more than the scalar one. ``test_speed_ratios`` (last in the file) turns the best
 rounds into ratios, prints them and writes them to ``.benchmarks/agent_speed_ratios.json``; it fails
 when a measurement is missing. The speed target of the agents is end to end (env steps and updates
 together): ``test_end_to_end_speed.py``. Threads: ``RC_BENCH_THREADS`` (default 1).
@@ -378,20 +379,86 @@ def test_reweight_cost(benchmark, algo):
     assert overhead <= 2.0, (algo, term_s, stored_best)
 
 
+def critic_pair(algo: str, obs_dim: int, act_dim: int):
+    """Two ``STEPS``-update rounds on the same data and weights: the scalar critic and the
+    decomposed critic (one head per term of ``SPEC``, the robot's five; SAC one more)."""
+    obs, act, terms, done = random_data(obs_dim, act_dim)
+    curriculum = RewardCurriculum(SPEC, mode="off")
+    rounds = {}
+    for name in ("scalar", "decomposed"):
+        torch.manual_seed(0)
+        low, high = -np.ones(act_dim, np.float32), np.ones(act_dim, np.float32)
+        module = rc_td3 if algo == "td3" else rc_sac
+        agent_type = rc_td3.RCTD3 if algo == "td3" else rc_sac.RCSAC
+        heads = np.ones(SPEC.n_terms) if name == "decomposed" else None
+        agent = agent_type(
+            obs_dim, act_dim, low, high, module.Args(gamma=0.99), head_loss_weights=heads
+        )
+        buffer = TermReplayBuffer(FILL + 100, (obs_dim,), act_dim, SPEC.n_terms)
+        for i in range(FILL):
+            buffer.add(obs[i], act[i], terms[i], False, obs[i + 1], done[i])
+        rng = np.random.default_rng(0)
+
+        def run(agent=agent, buffer=buffer, rng=rng):
+            weights = curriculum.weights()
+            for _ in range(STEPS):
+                agent.update(buffer.sample(BATCH, rng), weights)
+            agent.end_iteration()
+
+        rounds[name] = run
+    return rounds["decomposed"], rounds["scalar"]
+
+
+@pytest.mark.parametrize("obs_dim, act_dim", SHAPES, ids=lambda v: str(v))
+@pytest.mark.parametrize("algo", ["td3", "sac"])
+def test_decomposed_critic_cost(benchmark, algo, obs_dim, act_dim):
+    """The decomposed critic's wider last layer (and the weighted value it is read through)
+    costs <= 5 % of an update: best decomposed round against best scalar round, alternating."""
+    decomposed, scalar = critic_pair(algo, obs_dim, act_dim)
+    scalar_s = []
+
+    def timed_scalar_round():
+        start = time.perf_counter()
+        scalar()
+        scalar_s.append(time.perf_counter() - start)
+
+    decomposed()  # warm-up
+    scalar()
+    benchmark.group = f"decomposed critic {algo} obs {obs_dim} act {act_dim}"
+    benchmark.pedantic(decomposed, setup=timed_scalar_round, rounds=ROUNDS, iterations=1)
+    require(
+        {"decomposed": benchmark.stats, "scalar": scalar_s or None},
+        ["decomposed", "scalar"],
+        "run without --benchmark-disable",
+    )
+    split_s, scalar_best = benchmark.stats.stats.min, min(scalar_s)
+    overhead = 100 * (split_s / scalar_best - 1)
+    best_seconds[(algo, "decomposed", obs_dim)] = split_s / STEPS
+    best_seconds[(algo, "scalar", obs_dim)] = scalar_best / STEPS
+    benchmark.extra_info.update({"overhead_pct": overhead})
+    print(f"{algo} obs {obs_dim}: decomposed critic overhead {overhead:.2f} % of an update")
+    assert overhead <= 5.0, (algo, obs_dim, split_s, scalar_best)
+
+
 def test_speed_ratios():
     """Ratios of the best rounds above (run with the whole file): vs SB3 and CleanRL, and the
     re-weighting overhead."""
     keys = [(a, impl, o) for a in ("td3", "sac") for impl in VARIANTS for o, _ in SHAPES]
     keys += [(a, kind, 17) for a in ("td3", "sac") for kind in ("reweight", "stored")]
+    keys += [(a, k, o) for a in ("td3", "sac") for k in ("decomposed", "scalar") for o, _ in SHAPES]
     require(best_seconds, keys, "run the whole file (make bench)")
     rows = {}
     for algo in ("td3", "sac"):
         for obs_dim, _ in SHAPES:
             t = {impl: best_seconds[(algo, impl, obs_dim)] for impl in VARIANTS}
+            split = best_seconds[(algo, "decomposed", obs_dim)]
             rows[f"{algo} obs {obs_dim}"] = {
                 "updates_per_s": {k: round(1 / v, 1) for k, v in t.items()},
                 "vs_sb3": round(t["sb3"] / t["rc"], 2),
                 "vs_cleanrl": round(t["cleanrl"] / t["rc"], 2),
+                "decomposed_overhead_pct": round(
+                    100 * (split / best_seconds[(algo, "scalar", obs_dim)] - 1), 2
+                ),
             }
         reweight = best_seconds[(algo, "reweight", 17)] / best_seconds[(algo, "stored", 17)]
         rows[f"{algo} obs 17"]["reweight_overhead_pct"] = round(100 * (reweight - 1), 2)
