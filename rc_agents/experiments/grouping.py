@@ -46,6 +46,10 @@ TRANSITION_KEYS = ("transition", "ramp_steps")
 """flags of how phase 1 begins; shown in the variant label where they vary."""
 BEFORE_TRANSITIONS = {"transition": "hard", "ramp_steps": None}
 """The transition settings of a run from before they existed: the paper's hard switch."""
+CRITIC_KEYS = ("critic", "head_loss")
+"""flags of the critic's value heads; a decomposed critic is shown in the variant label."""
+BEFORE_CRITICS = {"critic": "scalar"}
+"""The critic of a run from before the decomposed critic existed: the paper's scalar one."""
 UNUSED = {
     "off": (*AUTO_KEYS, "switch_step", "reset_on_switch", *TRANSITION_KEYS),
     "auto": ("switch_step",),
@@ -111,8 +115,10 @@ def load_run(path: Path) -> Run:
         settings["w_c"] = spec.get("w_c")
     # Runs from before the switch rules, transitions and deadline used the paper rule, a hard
     # switch and no deadline.
-    for key, value in BEFORE_TRANSITIONS.items():
+    for key, value in {**BEFORE_TRANSITIONS, **BEFORE_CRITICS}.items():
         settings.setdefault(key, value)
+    if settings["critic"] == "scalar":  # the head loss weighs the heads of a decomposed critic
+        settings.pop("head_loss", None)
     if settings.get("curriculum") == "auto":  # each rule's parameters: only the rule's own
         settings.setdefault("switch_deadline", None)
         rule = settings.setdefault("switch_rule", "paper")
@@ -365,7 +371,7 @@ class Labels:
 
     def context(self, group: Group) -> str:
         """The differing flags outside the curriculum, e.g. ``total_timesteps=500000``."""
-        skip = set(CURRICULUM_KEYS) | set(AUTO_KEYS) | set(TRANSITION_KEYS)
+        skip = set(CURRICULUM_KEYS) | set(AUTO_KEYS) | set(TRANSITION_KEYS) | set(CRITIC_KEYS)
         return self._label(group, [k for k in self.varying if k not in skip])
 
     def switch_rule(self, group: Group) -> str:
@@ -376,7 +382,7 @@ class Labels:
     def phases(self, group: Group) -> list[str]:
         """How the group's phases differ from the paper's: ``base r_gpv`` (phase 0 on another
         subset than the env's default), ``deadline T/2`` (an auto switch at the latest there),
-        ``ramp 100k`` (a ramped transition)."""
+        ``ramp 100k`` (a ramped transition), ``decomposed critic`` (one value head per term)."""
         s, out = group.settings, []
         subset = s.get("env_kwargs.base_terms")
         default = env_kwarg_defaults(group.env_id).get("base_terms")
@@ -390,6 +396,9 @@ class Labels:
             out.append(f"deadline {_fraction(s['switch_deadline'], s.get('total_timesteps'))}")
         if s.get("transition", "hard") == "ramp":
             out.append(f"ramp {_fraction(s.get('ramp_steps'), None)}")
+        if s.get("critic", "scalar") != "scalar":
+            loss = s.get("head_loss")
+            out.append(f"{s['critic']} critic" + (f", head loss {loss}" if loss != "sum" else ""))
         return out
 
     def qualifier(self, group: Group) -> str:

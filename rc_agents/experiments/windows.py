@@ -42,7 +42,7 @@ from typing import Annotated, Any
 
 import tyro
 
-from rc_agents.experiments.grouping import BEFORE_TRANSITIONS, Stat, k_steps
+from rc_agents.experiments.grouping import BEFORE_CRITICS, BEFORE_TRANSITIONS, Stat, k_steps
 from rc_agents.runlog import read_metrics
 
 Record = dict[str, Any]
@@ -113,14 +113,14 @@ class RunLog:
 
     def label(self, key: str) -> str | None:
         """Config key ``key`` as text (``a.b``: key ``b`` of dict ``a``; ``name``: the folder);
-        None where the run's config does not set it (``transition``: ``hard`` for a run from
-        before the transitions)."""
+        None where the run's config does not set it (``transition``: ``hard``, ``critic``:
+        ``scalar`` for a run from before they existed)."""
         if key == "name":
             return self.path.name
         value: Any = self.config
         for part in key.split("."):
             if not isinstance(value, dict) or part not in value:
-                old = BEFORE_TRANSITIONS.get(key)
+                old = {**BEFORE_TRANSITIONS, **BEFORE_CRITICS}.get(key)
                 return None if old is None else str(old)
             value = value[part]
         return str(value)

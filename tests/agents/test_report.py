@@ -393,6 +393,22 @@ def test_switch_table_keeps_a_ramped_transition_apart_from_the_hard_switch(tmp_p
     assert row_of(table, "finger-spin (ramp 100k)")[1] == "190 ± 14"
 
 
+def test_a_decomposed_critic_is_its_own_row_and_old_runs_read_as_scalar(tmp_path):
+    for seed, (scalar, split) in enumerate([(100_000, 150_000), (120_000, 170_000)], 1):
+        write_run(tmp_path, f"scalar{seed}", seed=seed, switched_at=scalar)  # no critic key
+        write_run(tmp_path, f"split{seed}", seed=seed, switched_at=split, critic="decomposed",
+                  head_loss="sum")  # fmt: skip
+    write_run(
+        tmp_path, "ranged", seed=1, switched_at=90_000, critic="decomposed", head_loss="range"
+    )
+    groups = grouping.group_runs(grouping.load_runs(tmp_path))
+    assert len(groups) == 3
+    table = tables.switch_table(groups)
+    assert row_of(table, "finger-spin")[1] == "110 ± 14"
+    assert row_of(table, "finger-spin (decomposed critic)")[1] == "160 ± 14"
+    assert row_of(table, "finger-spin (decomposed critic, head loss range)")[1].startswith("90")
+
+
 def test_switch_table_counts_the_seeds_that_switched_only_at_their_deadline(tmp_path):
     for seed, step in enumerate([60_000, 100_000, 100_000], 1):
         d = write_run(tmp_path, f"d{seed}", seed=seed, switched_at=step, switch_deadline=100_000)
