@@ -58,15 +58,18 @@ class TrainArgs:
     """discount factor (default per family: see the description above)."""
     curriculum: Literal["auto", "static", "off"] = "auto"
     """reward curriculum: auto switch, static switch at --switch-step, or off (full reward)."""
-    switch_rule: Literal["paper", "scale-free"] | None = None
+    switch_rule: Literal["paper", "scale-free", "headroom"] | None = None
     """where the auto switch's threshold comes from: paper (an absolute --switch-threshold; the
-    default where the family has the paper's value: dmc, robot) or scale-free (derived from the
-    reward's term bounds and gamma; the default everywhere else). See docs/agents.md."""
+    default where the family has the paper's value: dmc, robot), headroom (the fit loss must come
+    down --switch-fraction of the way from its highest value to the lowest the term bounds allow;
+    the default everywhere else) or scale-free (a margin of --switch-fraction of the base
+    reward's whole value range). See docs/agents.md."""
     switch_threshold: float | None = None
     """Gamma_CR of the paper rule: the fit loss must stay below it (default per family)."""
     switch_fraction: float | None = None
-    """rho of the scale-free rule: the fit loss must lie rho * (V+ - V-) below the highest fit
-    loss seen, V+- the extreme discounted base returns the bounds allow (default 0.05)."""
+    """rho of the headroom and scale-free rules (default 0.05): the fit loss must lie
+    rho * (J_max + V+) (headroom) or rho * (V+ - V-) (scale-free) below the highest fit loss seen,
+    J_max, with V+- the extreme discounted base returns the bounds allow."""
     switch_patience: int = 20
     """m: consecutive iterations with fit loss below the threshold before the auto switch."""
     switch_deadline: int | None = None
@@ -120,6 +123,7 @@ class ConfigError(ValueError):
 
 
 DEFAULT_SWITCH_FRACTION = 0.05  # the paper's TD3 thresholds are about 5 % of V+ (docs/agents.md)
+DEFAULT_RELATIVE_RULE = "headroom"  # the rule of families without the paper's Gamma
 DEFAULT_RAMP_STEPS = 100_000
 DEFAULT_HEAD_LOSS = "sum"
 
@@ -249,7 +253,7 @@ def check_switch_flags(args: TrainArgs) -> None:
         for name in ("switch_rule", "switch_fraction", "switch_deadline"):
             if getattr(args, name) is not None:
                 raise ConfigError(f"--{flag(name)} is used only with --curriculum auto")
-    if args.switch_rule == "scale-free" and args.switch_threshold is not None:
+    if args.switch_rule in ("scale-free", "headroom") and args.switch_threshold is not None:
         raise ConfigError(
             "--switch-threshold is the paper rule's Gamma: drop it, or use --switch-rule paper"
         )
@@ -257,7 +261,9 @@ def check_switch_flags(args: TrainArgs) -> None:
         if args.switch_rule == "paper" or (
             args.switch_rule is None and args.switch_threshold is not None
         ):
-            raise ConfigError("--switch-fraction is used only with --switch-rule scale-free")
+            raise ConfigError(
+                "--switch-fraction is used only with --switch-rule headroom or scale-free"
+            )
         if not (math.isfinite(args.switch_fraction) and 0 < args.switch_fraction <= 1):
             raise ConfigError(f"--switch-fraction must be in (0, 1], got {args.switch_fraction}")
     if args.switch_deadline is not None and not is_step_count(args.switch_deadline):
@@ -280,7 +286,7 @@ def resolve_switch(args: TrainArgs, family: str | None, paper_threshold: float |
 
     ``paper_threshold`` is the algorithm's Gamma for ``family`` (None where the paper gives none).
     The auto switch without a rule takes ``paper`` when a threshold is given or known, else
-    ``scale-free``; a ramp without ``--ramp-steps`` takes ``DEFAULT_RAMP_STEPS``; the decomposed
+    ``DEFAULT_RELATIVE_RULE``; a ramp without ``--ramp-steps`` takes ``DEFAULT_RAMP_STEPS``; the decomposed
     critic without ``--head-loss`` takes ``DEFAULT_HEAD_LOSS``.
     """
     updates: dict[str, Any] = {}
@@ -290,12 +296,12 @@ def resolve_switch(args: TrainArgs, family: str | None, paper_threshold: float |
         updates["ramp_steps"] = DEFAULT_RAMP_STEPS
     if args.curriculum == "auto":
         threshold = paper_threshold if args.switch_threshold is None else args.switch_threshold
-        rule = args.switch_rule or ("paper" if threshold is not None else "scale-free")
+        rule = args.switch_rule or ("paper" if threshold is not None else DEFAULT_RELATIVE_RULE)
         if rule == "paper":
             if threshold is None:
                 raise ConfigError(
                     f"--switch-rule paper needs --switch-threshold: the paper gives no Gamma for "
-                    f"env family {family!r} (--switch-rule scale-free derives one from the "
+                    f"env family {family!r} (--switch-rule headroom derives one from the "
                     "reward's term bounds)"
                 )
             updates.update(switch_rule="paper", switch_threshold=threshold)

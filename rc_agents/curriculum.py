@@ -21,9 +21,16 @@ The ``auto`` threshold comes from a rule:
   (:meth:`rc_envs.RewardSpec.value_range`); the fit loss must lie ``fraction * (V+ - V-)`` below
   the highest fit loss seen so far (the untrained critic's, or the worst the critic reached while
   learning what a poor policy costs). On DM Control (task in [0, 1], gamma 0.999: V+ - V- = 1000)
-  with the fit loss near 0 before learning, ``fraction = 0.05`` is the paper's Gamma = -50; and it
-  needs no sign: a reward that is negative everywhere (Gymnasium's Pendulum) switches once the
-  policy's value has risen by that margin from its worst, where a fixed negative Gamma never fires.
+  with the fit loss near 0 before learning, ``fraction = 0.05`` is the paper's Gamma = -50. Its
+  margin is a share of the whole range the bounds allow, which realised returns may span a small
+  part of: on a reward that is negative everywhere (Gymnasium's Pendulum) the fit loss can never
+  fall that far below its peak.
+- ``headroom``: the fit loss must come down a ``fraction`` of the way from the highest fit loss
+  seen to the lowest one the bounds allow, ``-V+`` (``J = -Q >= -V+``): Gamma =
+  ``J_max - fraction * (J_max + V+)``. With ``J_max`` near 0 it is ``-fraction * V+``: the paper's
+  -50 on DM Control (V+ = 1000) and -6.25 on the robot (V+ = 125, the paper's -6) at 0.05; on a
+  reward that is negative everywhere (V+ = 0) it asks J to fall by ``fraction * J_max``, the
+  share of the critic's own worst cost, which it can reach once the policy improves.
 
 The transition says how phase 1 begins: ``hard`` (the paper: the full reward at once) or ``ramp``
 (the weights move linearly from ``r_b``'s to ``r``'s over ``ramp_steps`` env steps after the
@@ -42,7 +49,7 @@ from rc_envs.spec import RewardSpec
 
 MODES = ("auto", "static", "off")
 RESETS = ("none", "weights", "buffer")
-RULES = ("paper", "scale-free")
+RULES = ("paper", "scale-free", "headroom")
 TRANSITIONS = ("hard", "ramp")
 
 
@@ -57,8 +64,7 @@ def scale_free_margin(spec: RewardSpec, gamma: float, fraction: float) -> float:
     ``V-`` and ``V+`` are the extreme discounted base returns of ``spec`` at ``gamma``; raises
     ``ValueError`` when a base term declares no bounds or ``fraction`` is not in (0, 1].
     """
-    if not (isinstance(fraction, int | float) and 0 < fraction <= 1):
-        raise ValueError(f"the scale-free fraction must be in (0, 1], got {fraction!r}")
+    fraction = check_fraction(fraction)
     try:
         low, high = spec.value_range(spec.base_weights(), gamma)
     except ValueError as e:
@@ -68,6 +74,25 @@ def scale_free_margin(spec: RewardSpec, gamma: float, fraction: float) -> float:
     if not high > low:
         raise ValueError(f"the base reward's value range [{low}, {high}] is empty")
     return float(fraction) * (high - low)
+
+
+def headroom_floor(spec: RewardSpec, gamma: float) -> float:
+    """``-V+``: the lowest fit loss ``J = -Q`` a critic within the base reward's bounds can give,
+    the ``headroom`` rule's reference (``ValueError`` when a base term declares no bounds)."""
+    try:
+        _, high = spec.value_range(spec.base_weights(), gamma)
+    except ValueError as e:
+        raise ValueError(
+            f"the headroom switch rule derives Gamma from the term bounds: {e}"
+        ) from None
+    return 0.0 - float(high)  # 0.0, not -0.0, for a reward that is never positive
+
+
+def check_fraction(fraction: object) -> float:
+    """``fraction`` as a float in (0, 1], else ``ValueError``."""
+    if not (isinstance(fraction, int | float) and 0 < fraction <= 1):
+        raise ValueError(f"the switch fraction must be in (0, 1], got {fraction!r}")
+    return float(fraction)
 
 
 class RewardCurriculum:
@@ -80,9 +105,12 @@ class RewardCurriculum:
         patience: m, the number of consecutive checks below the threshold ``auto`` needs.
         switch_step: the env step of the ``static`` mode.
         reset_on_switch: ``none``, ``weights`` or ``buffer``.
-        rule: ``paper`` (absolute ``threshold``) or ``scale-free`` (``margin`` below the highest
-            fit loss seen; see the module docstring and :func:`scale_free_margin`).
+        rule: ``paper`` (absolute ``threshold``), ``scale-free`` (``margin`` below the highest
+            fit loss seen; :func:`scale_free_margin`) or ``headroom`` (``fraction`` of the way
+            from the highest fit loss seen down to ``floor``; :func:`headroom_floor`).
         margin: the fit-loss drop of the ``scale-free`` rule, on the critic's value scale.
+        fraction: the ``headroom`` rule's share of the way down to ``floor``.
+        floor: the ``headroom`` rule's lowest fit loss the bounds allow, ``-V+``.
         transition: ``hard`` or ``ramp``.
         ramp_steps: env steps of the ``ramp`` from ``r_b`` to ``r`` (0: a hard switch).
         deadline: the env step by which ``auto`` switches at the latest (None: no deadline).
@@ -99,6 +127,8 @@ class RewardCurriculum:
         reset_on_switch: str = "none",
         rule: str = "paper",
         margin: float | None = None,
+        fraction: float | None = None,
+        floor: float | None = None,
         transition: str = "hard",
         ramp_steps: int = 0,
         deadline: int | None = None,
@@ -123,6 +153,10 @@ class RewardCurriculum:
                 margin is None or not (math.isfinite(margin) and margin > 0)
             ):
                 raise ValueError(f"the scale-free rule needs a positive margin, got {margin!r}")
+            if rule == "headroom":
+                check_fraction(fraction)
+                if floor is None or not math.isfinite(floor):
+                    raise ValueError(f"the headroom rule needs a finite floor, got {floor!r}")
             if int(patience) != patience or patience < 1:
                 raise ValueError(f"patience must be an integer >= 1, got {patience!r}")
         if deadline is not None:
@@ -135,6 +169,7 @@ class RewardCurriculum:
         self.mode, self.rule, self.transition = mode, rule, transition
         self.threshold = threshold
         self.margin = margin
+        self.fraction, self.floor = fraction, floor
         self.patience = int(patience)
         self.static_step = switch_step
         self.deadline = deadline
@@ -159,6 +194,9 @@ class RewardCurriculum:
             return self.threshold
         if self.highest_fit_loss is None:
             return None
+        if self.rule == "headroom":
+            headroom = max(self.highest_fit_loss - self.floor, 0.0)
+            return self.highest_fit_loss - self.fraction * headroom
         return self.highest_fit_loss - self.margin
 
     @property

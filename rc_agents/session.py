@@ -52,7 +52,7 @@ from rc_agents.config import (
     resolve_device,
     resolve_switch,
 )
-from rc_agents.curriculum import RewardCurriculum, scale_free_margin
+from rc_agents.curriculum import RewardCurriculum, headroom_floor, scale_free_margin
 from rc_agents.envs import EnvError, EpisodeTracker, checked_terms, make_env, reward_family
 from rc_agents.evaluation import evaluate
 from rc_agents.heads import head_loss_weights
@@ -145,6 +145,7 @@ class Session:
         env,
         family: str | None,
         margin: float | None = None,
+        floor: float | None = None,
     ):
         self.args, self.algo, self.run_dir = args, algo, run_dir
         self.device = torch.device(args.device)
@@ -177,6 +178,8 @@ class Session:
             reset_on_switch=args.reset_on_switch,
             rule=args.switch_rule or "paper",
             margin=margin,
+            fraction=args.switch_fraction,
+            floor=floor,
             transition=args.transition,
             ramp_steps=args.ramp_steps or 0,
             deadline=args.switch_deadline,
@@ -269,13 +272,15 @@ class Session:
         paper_threshold = defaults.get("switch_threshold", {}).get(family)
         try:
             args = resolve_switch(resolve(args, family, others), family, paper_threshold)
-            margin = None
+            margin = floor = None
             if args.switch_rule == "scale-free":
                 margin = scale_free_margin(reward_spec_of(env), args.gamma, args.switch_fraction)
+            if args.switch_rule == "headroom":
+                floor = headroom_floor(reward_spec_of(env), args.gamma)
         except ConfigError:
             env.close()
             raise
-        except ValueError as e:  # the reward's bounds cannot give the scale-free margin
+        except ValueError as e:  # the reward's bounds cannot give the rule's margin or floor
             env.close()
             raise ConfigError(
                 f"{e} (env family {family!r}); or pass --switch-threshold for the paper rule"
@@ -302,7 +307,7 @@ class Session:
                 env.close()
                 raise ConfigError(f"{run_dir} already holds a run; use --resume {run_dir}")
             args = dataclasses.replace(args, run_name=name)
-        session = cls(args, algo, run_dir, env, family, margin)
+        session = cls(args, algo, run_dir, env, family, margin, floor)
         session._resume_state = state
         return session
 
@@ -367,12 +372,16 @@ class Session:
         write_json(path, config)
 
     def _switch_record(self) -> dict[str, Any]:
-        """What the scale-free rule derived from the bounds, for config.json (empty otherwise)."""
+        """What the scale-free or headroom rule derived from the bounds, for config.json (empty
+        otherwise)."""
         c = self.curriculum
-        if c.mode != "auto" or c.rule != "scale-free":
+        if c.mode != "auto" or c.rule == "paper":
             return {}
         low, high = self.spec.value_range(self.spec.base_weights(), self.args.gamma)
-        return {"switch_margin": c.margin, "base_value_range": [low, high]}
+        derived = (
+            {"switch_margin": c.margin} if c.rule == "scale-free" else {"fit_loss_floor": c.floor}
+        )
+        return {**derived, "base_value_range": [low, high]}
 
     def restore(self, agent: Agent) -> None:
         """Open the run; when resuming, restore agent and session from the checkpoint exactly.

@@ -324,9 +324,9 @@ def term_figures(groups: list[Group], out_dir: Path) -> list[Path]:
 
 
 def threshold_curve(run: Run) -> tuple[np.ndarray, np.ndarray]:
-    """The Gamma of each check of ``run`` where it logged one that varies (the scale-free rule):
+    """The Gamma of each check of ``run`` where it logged one that varies (scale-free, headroom):
     (steps, values) up to its switch; empty for a constant Gamma (drawn as a line) or none."""
-    if run.settings.get("switch_rule") != "scale-free":
+    if run.settings.get("switch_rule") not in ("scale-free", "headroom"):
         return np.empty(0), np.empty(0)
     points = []
     for r in run.metrics("iteration"):
@@ -374,7 +374,7 @@ def switch_figures(groups: list[Group], out_dir: Path) -> list[Path]:
                 t_steps, t_values = threshold_curve(run)
                 if t_steps.size:
                     ax.plot(t_steps / 1000, t_values, color=c, ls=":", lw=0.9)
-                    legend = "variant, seed\ndashed: switch step\ndotted: its scale-free Γ"
+                    legend = "variant, seed\ndashed: switch step\ndotted: its relative Γ"
                 if run.summary.get("switch_step") is not None:
                     ax.axvline(run.summary["switch_step"] / 1000, color=c, ls="--", lw=0.8)
             rules = {

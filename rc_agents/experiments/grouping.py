@@ -32,7 +32,7 @@ IGNORED_KEYS = frozenset(
 """config keys that cannot change the training data or are per-run by nature."""
 DERIVED_KEYS = frozenset(
     {"algo", "reward_family", "reward_spec", "obs_dim", "action_dim"}
-    | {"switch_margin", "base_value_range"}
+    | {"switch_margin", "fit_loss_floor", "base_value_range"}
 )
 """config keys that follow from the env flags (``algo`` is kept separately)."""
 CURRICULUM_KEYS = ("curriculum", "switch_step", "reset_on_switch", "env_kwargs.base_terms")

@@ -16,13 +16,15 @@ from dataclasses import dataclass
 from typing import Any
 
 from rc_agents import rc_sac, rc_td3
-from rc_agents.curriculum import RewardCurriculum, scale_free_margin
+from rc_agents.curriculum import RewardCurriculum, headroom_floor, scale_free_margin
 from rc_agents.experiments.grouping import k_steps
 from rc_agents.experiments.scores import registered_bounds
 from rc_envs.spec import RewardSpec
 
 FRACTIONS = (0.05, 0.1, 0.2)
 """the scale-free rule's fractions rho the table replays."""
+HEADROOM_FRACTIONS = (0.05,)
+"""the headroom rule's fractions rho the table replays."""
 PAPER_THRESHOLDS = {
     "rc_td3": rc_td3.DEFAULTS,
     "rc_sac": rc_sac.DEFAULTS,
@@ -87,8 +89,9 @@ def phase0_fit_losses(run: LoggedRun) -> tuple[list[tuple[int, float | None]], i
 
 
 def replay(run: LoggedRun, fractions: Sequence[float] = FRACTIONS) -> Replay | None:
-    """Replay the paper rule (the algorithm's Gamma for the family) and the scale-free rule at each
-    fraction on ``run``; None for a run that trained on ``r`` from the start or logged no losses."""
+    """Replay the paper rule (the algorithm's Gamma for the family), the scale-free rule at each
+    fraction and the headroom rule at each of ``HEADROOM_FRACTIONS`` on ``run``; None for a run
+    that trained on ``r`` from the start or logged no losses."""
     if run.settings.get("curriculum") == "off":
         return None
     checks, switch = phase0_fit_losses(run)
@@ -109,6 +112,9 @@ def replay(run: LoggedRun, fractions: Sequence[float] = FRACTIONS) -> Replay | N
         for rho in fractions:
             margin = scale_free_margin(spec, gamma, rho)
             rules[f"scale-free {rho:g}"] = {"rule": "scale-free", "margin": margin}
+        floor = headroom_floor(spec, gamma)
+        for rho in HEADROOM_FRACTIONS:
+            rules[f"headroom {rho:g}"] = {"rule": "headroom", "fraction": rho, "floor": floor}
     fires: dict[str, int | None] = {}
     for label, kwargs in rules.items():
         curriculum = RewardCurriculum(spec, mode="auto", patience=patience, **kwargs)
@@ -130,7 +136,11 @@ def replay_table(runs: Iterable[LoggedRun], fractions: Sequence[float] = FRACTIO
     replays = [r for r in (replay(run, fractions) for run in runs) if r is not None]
     if not replays:
         return None
-    labels = ["paper", *(f"scale-free {rho:g}" for rho in fractions)]
+    labels = [
+        "paper",
+        *(f"scale-free {rho:g}" for rho in fractions),
+        *(f"headroom {rho:g}" for rho in HEADROOM_FRACTIONS),
+    ]
     head = ["algo", "task", "run", "seed", "γ", "V⁻ … V⁺ of r_b", "logged switch", *labels]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in sorted(replays, key=lambda r: (r.run.algo, r.run.task, r.run.name)):
@@ -146,6 +156,8 @@ def replay_table(runs: Iterable[LoggedRun], fractions: Sequence[float] = FRACTIO
         "\nEach rule replayed on the fit losses the run logged while its critic learned r_b "
         "(m = the run's patience); `> N` the rule had not fired by the run's own switch at N, "
         "after which the losses are on r; `never` not within the run. paper: the algorithm's "
-        "Γ for the family; scale-free ρ: J below its highest value so far by ρ (V⁺ − V⁻).\n"
+        "Γ for the family; scale-free ρ: J below its highest value so far J_max by ρ (V⁺ − V⁻); "
+        "headroom ρ: J below J_max by ρ (J_max + V⁺), ρ of the way down to the lowest J the "
+        "bounds allow.\n"
     )
     return "\n".join(lines) + "\n" + note
