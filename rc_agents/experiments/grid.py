@@ -175,8 +175,13 @@ def check(args: SweepArgs) -> None:
     import rc_envs  # noqa: F401  (registers the IDs)
 
     for env in args.envs:
+        module, sep, env_id = env.partition(":")
         try:
-            gym.spec(env)
+            if sep:  # a module:ID registers its ID on import, as gym.make imports it
+                importlib.import_module(module)
+            gym.spec(env_id if sep else env)
+        except ImportError as e:
+            raise SystemExit(f"error: --envs {env!r}: cannot import {module!r}: {e}") from None
         except gym.error.Error as e:
             raise SystemExit(f"error: --envs {env!r}: {e}") from None
     if args.index is not None:

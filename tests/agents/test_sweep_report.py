@@ -77,6 +77,14 @@ def test_sweep_grids_critics_and_names_the_decomposed_one():
         grid.check(grid.SweepArgs(critics=["vector"]))
 
 
+def test_sweep_takes_a_module_id_env_and_names_a_module_it_cannot_import():
+    grid.check(grid.SweepArgs(envs=["tests.agents.toy_envs:PendulumCosts-v0"]))
+    with pytest.raises(SystemExit, match="cannot import 'no_such_module'"):
+        grid.check(grid.SweepArgs(envs=["no_such_module:Task-v0"]))
+    with pytest.raises(SystemExit, match="--envs 'tests.agents.toy_envs:NoSuch-v0'"):
+        grid.check(grid.SweepArgs(envs=["tests.agents.toy_envs:NoSuch-v0"]))
+
+
 def test_sweep_skips_finished_runs_and_resumes_interrupted_ones(capsys, tmp_path):
     args = grid.SweepArgs(seeds=[1, 2, 3], curricula=["off"], runs_dir=str(tmp_path), dry_run=True)
     names = [n for n, _ in grid.commands(args)]
