@@ -311,6 +311,49 @@ def resolve_switch(args: TrainArgs, family: str | None, paper_threshold: float |
     return dataclasses.replace(args, **updates)
 
 
+def checks_that_cannot_pass(args: TrainArgs, value_high: float | None) -> list[str]:
+    """What of the resolved flags can never act in this run, one sentence each (empty: none).
+
+    ``value_high`` is V+, the highest discounted base return the bounds allow (None: unbounded);
+    the fit loss ``J = -Q`` of a critic within the bounds never falls below ``-V+``.
+    """
+    notes = []
+    iterations = -(-args.total_timesteps // args.steps_per_iter)
+    if args.curriculum == "auto":
+        # the first check offered a fit loss follows the first iteration with gradient steps
+        warm = -(-max(args.learning_starts, 1) // args.steps_per_iter)
+        checks = max(iterations - warm, 0)
+        if checks < args.switch_patience:
+            notes.append(
+                f"--switch-patience {args.switch_patience} needs {args.switch_patience} "
+                f"consecutive checks with a fit loss, and this run makes {checks} (one every "
+                f"{args.steps_per_iter} steps after the --learning-starts {args.learning_starts} "
+                "warm-up): the rule can never fire"
+            )
+        paper = args.switch_rule == "paper" and value_high is not None
+        if paper and args.switch_threshold < -value_high:
+            notes.append(
+                f"--switch-threshold {args.switch_threshold:g} lies below {-value_high:g}, the "
+                "lowest fit loss -V+ the term bounds allow: the paper rule can never fire"
+            )
+        if args.switch_deadline is not None and args.switch_deadline >= args.total_timesteps:
+            notes.append(
+                f"--switch-deadline {args.switch_deadline} is not before the end of the run "
+                f"(--total-timesteps {args.total_timesteps}): it never acts"
+            )
+    if args.curriculum == "static" and args.switch_step >= args.total_timesteps:
+        notes.append(
+            f"--switch-step {args.switch_step} is not before the end of the run: it trains on "
+            "r_b throughout"
+        )
+    if args.eval_every and iterations < args.eval_every:
+        notes.append(
+            f"--eval-every {args.eval_every} iterations, and this run has {iterations}: no "
+            "evaluation runs"
+        )
+    return notes
+
+
 def flag(name: str) -> str:
     """The CLI spelling of a field name."""
     return name.replace("_", "-")

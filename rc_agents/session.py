@@ -46,6 +46,7 @@ from rc_agents.config import (
     TrainArgs,
     changed_fields,
     check_common,
+    checks_that_cannot_pass,
     flag,
     parse_env_kwargs,
     resolve,
@@ -191,6 +192,12 @@ class Session:
             else None
         )
         """None for the scalar critic; the decomposed critic's weight of each term head's loss."""
+        try:
+            value_high = self.spec.value_range(self.spec.base_weights(), args.gamma)[1]
+        except ValueError:  # a base term declares no bounds
+            value_high = None
+        self.notes = checks_that_cannot_pass(args, value_high)
+        """What of the flags can never act in this run (config.json ``notes``)."""
         self.tracker = EpisodeTracker(self.spec)
         self.step = 0
         self.iteration = 0
@@ -309,6 +316,9 @@ class Session:
             args = dataclasses.replace(args, run_name=name)
         session = cls(args, algo, run_dir, env, family, margin, floor)
         session._resume_state = state
+        if state is None:  # a resumed run said them when it started
+            for note in session.notes:
+                print(f"note: {note}", file=sys.stderr)
         return session
 
     def open(self, metrics_offset: int | None = None) -> None:
@@ -323,6 +333,7 @@ class Session:
                 "reward_family": self.family,
                 "reward_spec": self.spec.to_json(),
                 **self._switch_record(),
+                "notes": self.notes,
                 "obs_dim": self.obs_dim,
                 "action_dim": self.action_dim,
                 "code_version": self._code_version,

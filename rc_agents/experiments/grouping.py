@@ -27,7 +27,7 @@ from rc_agents.runlog import read_metrics, window_summary
 IGNORED_KEYS = frozenset(
     {"seed", "run_name", "runs_dir", "resume", "progress", "torch_threads", "device"}
     | {"eval_every", "eval_episodes", "checkpoint_every", "code_version"}
-    | {"print_every", "metrics_format", "platform", "resumed_on"}
+    | {"print_every", "metrics_format", "platform", "resumed_on", "notes"}
 )
 """config keys that cannot change the training data or are per-run by nature."""
 DERIVED_KEYS = frozenset(

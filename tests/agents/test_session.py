@@ -125,15 +125,28 @@ def test_a_deadline_switches_a_rule_that_never_fires_and_the_run_says_why(tmp_pa
 
 
 @pytest.mark.parametrize("module", [rc_td3, rc_sac], ids=["td3", "sac"])
-def test_auto_without_a_paper_threshold_takes_the_scale_free_rule_from_the_bounds(module, tmp_path):
+def test_auto_without_a_paper_threshold_takes_the_headroom_rule_from_the_bounds(module, tmp_path):
     """A user's own DecomposedReward with bounds and no family: `auto` needs no Gamma; the rule,
-    fraction, margin and value range reach config.json, the per-check Gamma the metrics."""
+    fraction, floor and value range reach config.json, the per-check Gamma the metrics: J must
+    come down 5 % of the way from its highest value to -V+ = 0 (every term is a cost)."""
     module.main(tiny(module, tmp_path, env_id=PENDULUM_COSTS, switch_threshold=None, run_name="s"))
     config = json.loads((tmp_path / "s" / "config.json").read_text())
     v_min = -(np.pi**2 + 0.1 * 64.0) / (1 - 0.99)  # angle and velocity at their worst, forever
-    assert config["switch_rule"] == "scale-free" and config["switch_threshold"] is None
-    assert config["switch_fraction"] == 0.05
+    assert config["switch_rule"] == "headroom" and config["switch_threshold"] is None
+    assert config["switch_fraction"] == 0.05 and config["fit_loss_floor"] == 0.0
     assert config["base_value_range"] == pytest.approx([v_min, 0.0])
+    assert "switch_margin" not in config
+    checks = [r for r in read_metrics(tmp_path / "s", "iteration") if r["fit_loss"] is not None]
+    highest = [max(r["fit_loss"] for r in checks[: i + 1]) for i in range(len(checks))]
+    assert min(highest) > 0  # J = -Q of a cost is positive
+    assert [r["threshold"] for r in checks] == pytest.approx([0.95 * h for h in highest])
+
+
+def test_the_scale_free_rule_keeps_its_margin_on_the_whole_value_range(tmp_path):
+    kw = {"env_id": PENDULUM_COSTS, "switch_threshold": None, "switch_rule": "scale-free"}
+    rc_td3.main(tiny(rc_td3, tmp_path, run_name="s", **kw))
+    config = json.loads((tmp_path / "s" / "config.json").read_text())
+    v_min = -(np.pi**2 + 0.1 * 64.0) / (1 - 0.99)
     assert config["switch_margin"] == pytest.approx(0.05 * -v_min)
     checks = [r for r in read_metrics(tmp_path / "s", "iteration") if r["fit_loss"] is not None]
     highest = [max(r["fit_loss"] for r in checks[: i + 1]) for i in range(len(checks))]
@@ -142,11 +155,12 @@ def test_auto_without_a_paper_threshold_takes_the_scale_free_rule_from_the_bound
     )
 
 
-def test_resume_keeps_the_scale_free_reference(tmp_path, monkeypatch):
-    """The scale-free rule's highest fit loss so far is curriculum state: a resumed run checks
-    against the same Gamma (checkpoint at 750 after the reference was set, crash at 1050)."""
+@pytest.mark.parametrize("rule", ["scale-free", "headroom"])
+def test_resume_keeps_the_relative_rules_reference(rule, tmp_path, monkeypatch):
+    """The highest fit loss so far is curriculum state: a resumed run checks against the same
+    Gamma (checkpoint at 750 after the reference was set, crash at 1050)."""
     kw = {"env_id": PENDULUM_COSTS, "switch_threshold": None, "switch_fraction": 1e-4,
-          "total_timesteps": 1200, "checkpoint_every": 5}  # fmt: skip
+          "switch_rule": rule, "total_timesteps": 1200, "checkpoint_every": 5}  # fmt: skip
     rc_td3.main(tiny(rc_td3, tmp_path, run_name="full", **kw))
     full = read_metrics(tmp_path / "full")
     thresholds = [r["threshold"] for r in full if r["kind"] == "iteration"]
@@ -401,12 +415,12 @@ def test_old_checkpoint_format_is_refused(tmp_path):
 
 @pytest.mark.parametrize("env_id", ["rc_envs/PushT-v0", "rc_envs/racetrack-v0"])
 def test_auto_runs_on_families_without_a_paper_threshold(env_id, tmp_path):
-    """No Gamma was ever calibrated for these: `auto` takes the scale-free rule from the bounds."""
+    """No Gamma was ever calibrated for these: `auto` takes the headroom rule from the bounds."""
     rc_td3.main(
         tiny(rc_td3, tmp_path, env_id=env_id, switch_threshold=None, total_timesteps=300,
              steps_per_iter=100, learning_starts=100, eval_every=0, run_name="u")
     )  # fmt: skip
     config = json.loads((tmp_path / "u" / "config.json").read_text())
-    assert config["switch_rule"] == "scale-free" and config["switch_margin"] > 0
+    assert config["switch_rule"] == "headroom" and config["switch_fraction"] == 0.05
     low, high = config["base_value_range"]
-    assert config["switch_margin"] == pytest.approx(0.05 * (high - low))
+    assert config["fit_loss_floor"] == -high and high > 0
