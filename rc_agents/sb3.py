@@ -39,13 +39,15 @@ from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
 from rc_agents import rc_sac as _rc_sac
 from rc_agents import rc_td3 as _rc_td3
-from rc_agents.config import DEFAULT_RAMP_STEPS, DEFAULT_SWITCH_FRACTION
+from rc_agents.config import DEFAULT_RAMP_STEPS, DEFAULT_RELATIVE_RULE, DEFAULT_SWITCH_FRACTION
 from rc_agents.curriculum import (
     MODES,
     RESETS,
     RULES,
     TRANSITIONS,
     RewardCurriculum,
+    check_fraction,
+    headroom_floor,
     is_step_count,
     scale_free_margin,
 )
@@ -281,9 +283,9 @@ class RewardCurriculumCallback(BaseCallback):
     every optimizer's state and resets SAC's learned entropy coefficient to its initial value;
     ``buffer`` empties the replay buffer. The switch rule and transition are the agents'
     (``rc_agents.curriculum``): ``rule`` ``"paper"`` compares with ``threshold`` (Gamma; default the
-    paper's value for the env family and algorithm), ``"scale-free"`` derives the margin from the
-    spec's term bounds, the model's gamma and ``fraction`` (default 0.05); without a ``rule``,
-    ``paper`` where a threshold is given or known, else ``scale-free``. ``transition="ramp"``
+    paper's value for the env family and algorithm), ``"headroom"`` and ``"scale-free"`` derive
+    it from the spec's term bounds, the model's gamma and ``fraction`` (default 0.05); without a
+    ``rule``, ``paper`` where a threshold is given or known, else ``headroom``. ``transition="ramp"``
     moves the buffer's weights from ``r_b``'s to ``r``'s over ``ramp_steps`` env steps (default
     100_000), re-applied at every check. ``deadline``: the env step by which ``auto`` switches at
     the latest if its rule has not fired (default: none). The rule is resolved, and bad settings raise, when the
@@ -336,10 +338,12 @@ class RewardCurriculumCallback(BaseCallback):
             raise ValueError(f"mode 'static' needs a switch_step >= 0, got {switch_step!r}")
         if rule not in (None, *RULES):
             raise ValueError(f"rule must be one of {RULES}, got {rule!r}")
-        if rule == "scale-free" and threshold is not None:
+        if rule in ("scale-free", "headroom") and threshold is not None:
             raise ValueError("threshold is the paper rule's Gamma: drop it or use rule='paper'")
-        if fraction is not None and (rule == "paper" or (rule is None and threshold is not None)):
-            raise ValueError("fraction is used only with rule='scale-free'")
+        if fraction is not None:
+            if rule == "paper" or (rule is None and threshold is not None):
+                raise ValueError("fraction is used only with rule='headroom' or 'scale-free'")
+            check_fraction(fraction)
         if transition not in TRANSITIONS:
             raise ValueError(f"transition must be one of {TRANSITIONS}, got {transition!r}")
         if ramp_steps is not None and transition != "ramp":
@@ -413,23 +417,24 @@ class RewardCurriculumCallback(BaseCallback):
     def _build_curriculum(self, spec: RewardSpec) -> RewardCurriculum:
         """The curriculum of these settings, its rule resolved for the model's env and gamma."""
         family = _family(spec, self.training_env)
-        threshold, margin, rule = self.threshold, None, self.rule
+        threshold, margin, floor, rule = self.threshold, None, None, self.rule
         if self.mode == "auto":
-            if threshold is None and rule != "scale-free":
+            if threshold is None and rule not in ("scale-free", "headroom"):
                 threshold = _DEFAULTS[self._algo]["switch_threshold"].get(family)
-            rule = rule or ("paper" if threshold is not None else "scale-free")
+            rule = rule or ("paper" if threshold is not None else DEFAULT_RELATIVE_RULE)
             if rule == "paper" and threshold is None:
                 raise ValueError(
                     f"rule='paper' needs a threshold: the paper gives none for env family "
-                    f"{family!r} and {self._algo.upper()} (rule='scale-free' derives one from the "
+                    f"{family!r} and {self._algo.upper()} (rule='headroom' derives one from the "
                     "reward's term bounds)"
                 )
-            if rule == "scale-free":
-                fraction = self.fraction or DEFAULT_SWITCH_FRACTION
-                try:
-                    margin = scale_free_margin(spec, self.model.gamma, fraction)
-                except ValueError as e:
-                    raise ValueError(f"{e}; or pass threshold= for the paper rule") from None
+            try:
+                if rule == "scale-free":
+                    margin = scale_free_margin(spec, self.model.gamma, self._fraction())
+                if rule == "headroom":
+                    floor = headroom_floor(spec, self.model.gamma)
+            except ValueError as e:
+                raise ValueError(f"{e}; or pass threshold= for the paper rule") from None
         return RewardCurriculum(
             spec,
             mode=self.mode,
@@ -439,6 +444,8 @@ class RewardCurriculumCallback(BaseCallback):
             reset_on_switch=self.reset_on_switch,
             rule=rule or "paper",
             margin=margin,
+            fraction=self._fraction() if rule == "headroom" else None,
+            floor=floor,
             transition=self.transition,
             ramp_steps=self.ramp_steps or 0,
             deadline=self.deadline,
@@ -515,13 +522,19 @@ class RewardCurriculumCallback(BaseCallback):
         }
         if c.margin is not None:
             record["switch_margin"] = c.margin
+        if c.floor is not None:
+            record["fit_loss_floor"] = c.floor
         return record
+
+    def _fraction(self) -> float:
+        """The fraction of the scale-free or headroom rule (``fraction``, default 0.05)."""
+        return DEFAULT_SWITCH_FRACTION if self.fraction is None else self.fraction
 
     def _fraction_used(self) -> float | None:
         c = self.curriculum
-        if c.mode != "auto" or c.rule != "scale-free":
+        if c.mode != "auto" or c.rule == "paper":
             return None
-        return self.fraction or DEFAULT_SWITCH_FRACTION
+        return self._fraction()
 
     # ------------------------------------------------------------------ fit loss
     def _on_rollout_start(self) -> None:

@@ -22,7 +22,7 @@ import rc_envs
 from rc_agents.runlog import read_metrics
 from rc_agents.sb3 import RewardCurriculumCallback, SB3TermReplayBuffer, rc_sac, rc_td3
 from rc_envs import RewardSpec
-from tests.agents.toy_envs import PENDULUM, REACH, REACH_ROBOT
+from tests.agents.toy_envs import PENDULUM, PENDULUM_COSTS, REACH, REACH_ROBOT
 
 CARTPOLE = "rc_envs/cartpole-swingup-v0"
 # Tiny budgets: training from step 100, small networks. SB3 writes into policy_kwargs (SAC adds
@@ -281,6 +281,30 @@ def test_auto_switch_defaults_to_the_papers_threshold_per_family_and_algorithm()
         rc_td3(gym.make(PENDULUM), steps_per_iter=10, **SMALL)
     with pytest.raises(ValueError, match="the paper gives none"):
         rc_td3(gym.make(PENDULUM), rule="paper", steps_per_iter=10, **SMALL)
+
+
+@pytest.mark.parametrize("gamma", [0.9, 0.99])
+def test_without_a_family_threshold_the_headroom_and_scale_free_rules_use_the_models_gamma(gamma):
+    """The rules derive Gamma from the bounds at the model's gamma, not the agents' default."""
+    env_kw = {"max_episode_steps": 20}
+    model, callback = rc_td3(gym.make(PENDULUM_COSTS, **env_kw), steps_per_iter=10, gamma=gamma,
+                             **SMALL)  # fmt: skip
+    model.learn(1, callback=callback)
+    c = callback.curriculum
+    spec = rc_envs.reward_spec_of(model.get_env().envs[0])
+    assert c.rule == "headroom" and c.fraction == 0.05
+    assert c.floor == -spec.value_range(spec.base_weights(), gamma)[1] == 0.0
+    model, callback = rc_td3(gym.make(PENDULUM_COSTS, **env_kw), rule="scale-free",
+                             steps_per_iter=10, gamma=gamma, **SMALL)  # fmt: skip
+    model.learn(1, callback=callback)
+    low, high = spec.value_range(spec.base_weights(), gamma)
+    assert callback.curriculum.margin == pytest.approx(0.05 * (high - low))
+
+
+def test_a_fraction_of_zero_is_refused_not_replaced():
+    for fraction in (0.0, 1.5):
+        with pytest.raises(ValueError, match="fraction must be in"):
+            RewardCurriculumCallback("auto", fraction=fraction)
 
 
 class Counter(gym.Env):
