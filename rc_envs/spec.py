@@ -220,7 +220,7 @@ class RewardSpec:
         bootstrapping through truncation can hold.
 
         Each term of nonzero weight ``w`` adds ``[min, max](w low, w high) / (1 - gamma)``, or that
-        range once for a ``once`` term. Raises ``ValueError`` for ``gamma`` outside ``[0, 1)``, a
+        range once for a ``once`` term, widened to take in 0 (an episode may never pay it). Raises ``ValueError`` for ``gamma`` outside ``[0, 1)``, a
         weight vector of the wrong shape, or terms of nonzero weight without declared bounds.
         """
         gamma = float(gamma)
@@ -240,7 +240,9 @@ class RewardSpec:
         for name, w in used:
             r = self.bounds[name]
             lo, hi = sorted((w * r.low, w * r.high))
-            if not r.once:
+            if r.once:  # paid at most once: an episode may also never pay it
+                lo, hi = min(lo, 0.0), max(hi, 0.0)
+            else:
                 lo, hi = lo / (1.0 - gamma), hi / (1.0 - gamma)
             low, high = low + lo, high + hi
         return low, high

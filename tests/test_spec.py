@@ -123,3 +123,12 @@ def test_full_reward_is_base_plus_weighted_constraint(terms, w_c):
     r_b = x @ spec.base_weights()
     r_c = x @ spec.constraint_weights()
     assert x @ spec.weights() == pytest.approx(r_b + w_c * r_c, rel=1e-12, abs=1e-9)
+
+
+def test_a_once_term_that_an_episode_may_never_pay_widens_the_range_to_zero():
+    bonus = RewardSpec(terms=("task", "bonus"), base={"task": 1.0, "bonus": 1.0}, constraint={},
+                       bounds={"task": (0.0, 1.0), "bonus": (5.0, 10.0, True)})  # fmt: skip
+    assert bonus.value_range(bonus.base_weights(), 0.9) == pytest.approx((0.0, 20.0))
+    fine = RewardSpec(terms=("task", "fine"), base={"task": 1.0, "fine": 2.0}, constraint={},
+                      bounds={"task": (0.0, 1.0), "fine": (-10.0, -5.0, True)})  # fmt: skip
+    assert fine.value_range(fine.base_weights(), 0.9) == pytest.approx((-20.0, 10.0))

@@ -226,3 +226,13 @@ def test_state_roundtrip_keeps_the_switch_cause():
 def test_bad_rule_and_transition_settings_raise(kwargs, match):
     with pytest.raises(ValueError, match=match):
         RewardCurriculum(SPEC, **{"mode": "auto", **kwargs})
+
+
+def test_a_rule_that_fires_at_the_deadlines_check_is_the_cause():
+    """The rule's m-th check below Gamma falls on the deadline's step: the switch is the rule's."""
+    spec = RewardSpec(terms=("task", "action"), base={"task": 1.0}, constraint={"action": 1.0})
+    c = RewardCurriculum(spec, "auto", threshold=-1.0, patience=2, deadline=3000)
+    assert not c.observe(1000, 0.0)
+    assert not c.observe(2000, -2.0)
+    assert c.observe(3000, -2.0)
+    assert (c.switch_step, c.switch_cause) == (3000, "rule")

@@ -77,3 +77,15 @@ def test_a_run_with_other_flags_under_a_published_name_is_refused(tmp_path):
     with pytest.raises(SystemExit, match="differs in total_timesteps"):
         publish.main(publish.PublishArgs(str(src), str(dest)))
     assert (dest / "robot_s1" / "summary.json").read_text() == '{"return_report_last": 2.0}'
+
+
+def test_a_flag_only_one_of_the_two_runs_has_still_refuses_the_replacement(tmp_path):
+    """A run from before a flag existed (no ``transition`` key) and one that sets it differ: the
+    comparison covers the keys of both configs, not only those they share."""
+    src, dest = tmp_path / "runs", tmp_path / "results"
+    run = make_run(src, "walker_s1")
+    publish.main(publish.PublishArgs(str(src), str(dest)))
+    (run / "config.json").write_text('{"algo": "rc_td3", "transition": "ramp"}')
+    (run / "summary.json").write_text('{"return_report_last": 2.0}')
+    with pytest.raises(SystemExit, match="differs in transition"):
+        publish.main(publish.PublishArgs(str(src), str(dest)))

@@ -217,6 +217,8 @@ def test_marks_follow_the_paper_rule():
     assert tables.marks(s(10, 6, 4), s(20, 5, 4)) == ("", "u")
     assert tables.marks(s(20, 1, 1), s(10, 1, 4)) == ("u", "")  # one seed: never bold
     assert tables.marks(s(5, 1, 4), s(5, 2, 4)) == ("", "")
+    assert tables.marks(s(10, 2, 4), s(14, 2, 4)) == ("", "u")  # bands touch at 12: they overlap
+    assert tables.marks(s(10, 2, 4), s(14.01, 2, 4)) == ("", "b")
     assert tables.marks(None, s(5, 2, 4)) == ("", "")
     assert tables.num(-0.4) == "0" and tables.num(-1.25, 1) == "-1.2"
 

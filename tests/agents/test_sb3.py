@@ -601,8 +601,11 @@ def test_run_dir_writes_the_agents_run_folder_that_the_report_reads(tmp_path):
     assert episodes and {"return_report", "term/goal", "phase", "outcome"} <= set(episodes[0])
     summary = json.loads((run_dir / "summary.json").read_text())
     assert summary["total_steps"] == 400 and summary["switch_step"] == 300
+    config_text = (run_dir / "config.json").read_text() + "\n"  # a mark a rewrite would lose
+    (run_dir / "config.json").write_text(config_text)
     model.learn(100, callback=callback, reset_num_timesteps=False)  # continues the same run
-    assert read_metrics(run_dir, "iteration")[-1]["step"] == 500
+    assert [r["step"] for r in read_metrics(run_dir, "iteration")] == [100, 200, 300, 400, 500]
+    assert (run_dir / "config.json").read_text() == config_text  # not rewritten
     with pytest.raises(ValueError, match="already holds a run"):
         model.learn(100, callback=callback)
     run = grouping.load_run(run_dir)

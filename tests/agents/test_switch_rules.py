@@ -11,7 +11,7 @@ from rc_agents.config import checks_that_cannot_pass
 from rc_agents.curriculum import RewardCurriculum, headroom_floor
 from rc_envs import RewardSpec
 from tests.agents.test_session import tiny
-from tests.agents.toy_envs import PENDULUM_COSTS
+from tests.agents.toy_envs import PENDULUM_COSTS, PENDULUM_COSTS_SPEC
 
 COSTS = RewardSpec(
     terms=("angle", "effort"),
@@ -131,3 +131,16 @@ def test_the_default_rule_switches_the_pendulum_with_terms_within_30k_steps(tmp_
     config = json.loads((tmp_path / "p" / "config.json").read_text())
     assert config["switch_rule"] == "headroom" and config["notes"] == []
     assert summary["switch_cause"] == "rule" and summary["switch_step"] < 30_000
+
+
+@pytest.mark.parametrize("gamma", [0.9, 0.99])
+def test_the_relative_rules_take_the_runs_gamma(gamma, tmp_path):
+    for rule in ("scale-free", "headroom"):
+        rc_td3.main(tiny(rc_td3, tmp_path, env_id=PENDULUM_COSTS, switch_threshold=None,
+                         switch_rule=rule, gamma=gamma, run_name=rule))  # fmt: skip
+    low, high = PENDULUM_COSTS_SPEC.value_range(PENDULUM_COSTS_SPEC.base_weights(), gamma)
+    scale_free = json.loads((tmp_path / "scale-free" / "config.json").read_text())
+    assert scale_free["switch_margin"] == pytest.approx(0.05 * (high - low))
+    assert scale_free["base_value_range"] == pytest.approx([low, high])
+    headroom = json.loads((tmp_path / "headroom" / "config.json").read_text())
+    assert headroom["fit_loss_floor"] == -high and headroom["base_value_range"][0] == low

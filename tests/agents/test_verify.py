@@ -142,6 +142,23 @@ def test_runs_record_their_platform_and_a_resume_elsewhere_says_so(tmp_path, mon
     assert config["resumed_on"] == [{"step": 450, "platform": other}]
 
 
+@pytest.mark.parametrize("key, value", [("torch", "0.0.1"), ("numpy", "0.0.1"), ("mujoco", None)])
+def test_a_resume_where_only_a_library_differs_says_so_too(
+    key, value, tmp_path, monkeypatch, capsys
+):
+    """Same CPU and instruction set, another torch / numpy / mujoco: the last bits may differ."""
+    crash_after(monkeypatch, 3)
+    with pytest.raises(Crash):
+        small_run(rc_td3, tmp_path, checkpoint=1)
+    monkeypatch.undo()
+    other = {**provenance.platform_record(), key: value}
+    monkeypatch.setattr("rc_agents.session.platform_record", lambda: other)
+    rc_td3.main(rc_td3.Args(resume=str(tmp_path / "run")))
+    assert "continues at step 450 on another platform" in capsys.readouterr().err
+    config = json.loads((tmp_path / "run" / "config.json").read_text())
+    assert config["resumed_on"][0]["platform"][key] == value
+
+
 def test_code_reruns_with_the_other_checkout_from_the_repository_root(tmp_path, monkeypatch):
     """``--code DIR`` wins over the working directory, which ``python -c`` puts first on sys.path:
     from the repository root (where the docs run verify) the rerun must still import DIR's code."""

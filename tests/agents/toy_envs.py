@@ -1,6 +1,6 @@
 """Small envs with a RewardSpec for the agent tests; ``gym.make("tests.agents.toy_envs:<ID>")``.
 
-- ``PendulumTerms-v0``: Pendulum-v1 with terms task/action, no ``reward_family`` (so no per-family
+- ``PendulumActionPenalty-v0``: Pendulum-v1 with terms task/action, no ``reward_family`` (so no per-family
   defaults), truncation only.
 - ``PendulumCosts-v0``: Pendulum-v1's own cost split into named terms with declared bounds, as a
   new user would write it with ``DecomposedReward``: base ``angle`` (-theta^2) and ``velocity``
@@ -95,7 +95,7 @@ class ReachGoal(gym.Env):
 
 
 for _id, _entry, _kwargs in (
-    ("PendulumTerms-v0", pendulum_terms, {}),
+    ("PendulumActionPenalty-v0", pendulum_terms, {}),
     ("PendulumCosts-v0", pendulum_costs, {}),
     ("ReachGoal-v0", ReachGoal, {}),
     ("ReachGoalRobot-v0", ReachGoal, {"family": "robot"}),
@@ -103,7 +103,7 @@ for _id, _entry, _kwargs in (
     if _id not in gym.registry:
         gym.register(id=_id, entry_point=_entry, kwargs=_kwargs)
 
-PENDULUM = "tests.agents.toy_envs:PendulumTerms-v0"
+PENDULUM = "tests.agents.toy_envs:PendulumActionPenalty-v0"
 PENDULUM_COSTS = "tests.agents.toy_envs:PendulumCosts-v0"
 REACH = "tests.agents.toy_envs:ReachGoal-v0"
 REACH_ROBOT = "tests.agents.toy_envs:ReachGoalRobot-v0"
