@@ -13,6 +13,8 @@ switch threshold -1.75 asks for a base error below about 0.1 per step (TD3 and S
 
 from __future__ import annotations
 
+import json
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -96,3 +98,29 @@ def test_phase_0_learns_the_base_reward_switches_and_phase_1_keeps_it(module, tm
     assert mean(phase1, "return_base") > mean(phase0, "return_base") - 1.0
     # ... while the action cost falls (phase 0's optimum: -10/3; the full reward's: -1.48).
     assert mean(phase1, "term/effort") > mean(phase0, "term/effort") + 0.8
+
+
+@pytest.mark.slow
+def test_the_default_rule_switches_the_pendulum_with_terms_within_30k_steps(tmp_path):
+    """Pendulum's costs split into terms (``examples/classic_terms.py``, every term <= 0), no
+    family and no threshold: the default headroom rule fires by itself (seed 1 at 16.75k on the
+    2-core AMD EPYC of docs/results), where the scale-free rule cannot."""
+    summary = rc_td3.main(
+        rc_td3.Args(
+            env_id="examples.classic_terms:PendulumTerms-v0",
+            w_c=100.0,
+            total_timesteps=30_000,
+            learning_starts=2000,
+            steps_per_iter=250,
+            switch_patience=5,
+            eval_every=0,
+            checkpoint_every=0,
+            progress=False,
+            seed=1,
+            runs_dir=str(tmp_path),
+            run_name="p",
+        )  # fmt: skip
+    )
+    config = json.loads((tmp_path / "p" / "config.json").read_text())
+    assert config["switch_rule"] == "headroom" and config["notes"] == []
+    assert summary["switch_cause"] == "rule" and summary["switch_step"] < 30_000

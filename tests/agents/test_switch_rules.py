@@ -107,32 +107,6 @@ def test_a_run_says_its_notes_at_start_and_records_them(tmp_path, capsys):
         assert f"note: {note}" in err
 
 
-@pytest.mark.slow
-def test_the_default_rule_switches_the_pendulum_with_terms_within_30k_steps(tmp_path):
-    """Pendulum's costs split into terms (``examples/classic_terms.py``, every term <= 0), no
-    family and no threshold: the default headroom rule fires by itself (seed 1 at 16.75k on the
-    2-core AMD EPYC of docs/results), where the scale-free rule cannot."""
-    summary = rc_td3.main(
-        rc_td3.Args(
-            env_id="examples.classic_terms:PendulumTerms-v0",
-            w_c=100.0,
-            total_timesteps=30_000,
-            learning_starts=2000,
-            steps_per_iter=250,
-            switch_patience=5,
-            eval_every=0,
-            checkpoint_every=0,
-            progress=False,
-            seed=1,
-            runs_dir=str(tmp_path),
-            run_name="p",
-        )  # fmt: skip
-    )
-    config = json.loads((tmp_path / "p" / "config.json").read_text())
-    assert config["switch_rule"] == "headroom" and config["notes"] == []
-    assert summary["switch_cause"] == "rule" and summary["switch_step"] < 30_000
-
-
 @pytest.mark.parametrize("gamma", [0.9, 0.99])
 def test_the_relative_rules_take_the_runs_gamma(gamma, tmp_path):
     for rule in ("scale-free", "headroom"):
