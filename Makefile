@@ -50,6 +50,7 @@ mutants: venv
 results: venv
 	$(PY) -m rc_agents.experiments.report docs/results/runs --out docs/results --quote-in docs/results/README.md
 	$(PY) -m rc_agents.experiments.report docs/results/highway/runs --out docs/results/highway --window 10000 --quote-in docs/results/highway/README.md
+	$(PY) -m rc_agents.experiments.report docs/results/own-reward/runs --out docs/results/own-reward --window 10000 --quote-in docs/results/own-reward/README.md
 
 lint: venv
 	$(VENV)/bin/ruff format --check .

@@ -67,8 +67,9 @@ MISSING = "–"
 
 
 def task_name(env_id: str) -> str:
-    """``rc_envs/finger-spin-v0`` -> ``finger-spin`` (the paper's task names)."""
-    name = env_id.rsplit("/", 1)[-1]
+    """``rc_envs/finger-spin-v0`` -> ``finger-spin`` (the paper's task names);
+    ``my_envs:PendulumTerms-v0`` -> ``PendulumTerms`` (a ``module:ID`` without its module)."""
+    name = env_id.rsplit(":", 1)[-1].rsplit("/", 1)[-1]
     head, _, version = name.rpartition("-v")
     return head if head and version.isdigit() else name
 

@@ -753,3 +753,10 @@ def test_figure_titles_wrap_to_the_figure_width():
     lines = fig.get_suptitle().split("\n")
     assert len(lines) > 1 and all(len(line) <= 55 for line in lines)
     assert " ".join(lines) == long
+
+
+def test_task_names_drop_the_namespace_the_module_and_the_version():
+    assert grouping.task_name("rc_envs/finger-spin-v0") == "finger-spin"
+    assert grouping.task_name("my_envs:PendulumTerms-v0") == "PendulumTerms"
+    assert grouping.task_name("pkg.mod:ns/Task-v3") == "Task"
+    assert grouping.task_name("Plain") == "Plain"
