@@ -29,7 +29,8 @@ class TrainArgs:
     """Flags of every agent (see the algorithm's ``Args`` for the rest)."""
 
     env_id: str = "rc_envs/cartpole-swingup-v0"
-    """Gymnasium ID of an env that carries a RewardSpec (any rc_envs ID)."""
+    """Gymnasium ID of an env that carries a RewardSpec: an rc_envs ID, or module:ID for your own
+    (the module is imported first, and registers the ID; docs/tutorials/02-your-own-reward.md)."""
     w_c: float | None = None
     """constraint weight passed to the env as ``w_c`` (default: the env's own)."""
     env_kwargs: tuple[str, ...] = ()

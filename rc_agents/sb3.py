@@ -479,6 +479,18 @@ class RewardCurriculumCallback(BaseCallback):
                 f"{self.run_dir} already holds a run: continue it with "
                 "learn(..., reset_num_timesteps=False) or give another run_dir"
             )
+        if fresh:
+            total, starts = int(self.locals.get("total_timesteps", 0)), self.model.learning_starts
+            if total <= starts:
+                raise ValueError(
+                    f"learn({total}) with learning_starts={starts} makes no gradient step: the run "
+                    f"folder {self.run_dir} would hold an untrained run"
+                )
+            if self.model.seed is None:
+                raise ValueError(
+                    f"run_dir {self.run_dir}: pass seed= to the model, so the run folder records "
+                    "a run that can be rerun and compared"
+                )
         self.run_dir.mkdir(parents=True, exist_ok=True)
         if fresh:
             write_json(config_path, self._config())

@@ -41,7 +41,7 @@ class VerifyArgs:
     """Flags of verify."""
 
     run: Annotated[str, tyro.conf.Positional]
-    """a published run folder (config.json and metrics.jsonl or metrics.jsonl.gz)."""
+    """a run folder, published or not (config.json and metrics.jsonl or metrics.jsonl.gz)."""
     steps: int = 12000
     """env steps to rerun and compare (the default covers the warm-up and two training iterations)."""
     rtol: float = 0.0

@@ -301,6 +301,19 @@ def test_without_a_family_threshold_the_headroom_and_scale_free_rules_use_the_mo
     assert callback.curriculum.margin == pytest.approx(0.05 * (high - low))
 
 
+def test_a_run_folder_of_an_untrained_or_unseeded_run_is_refused(tmp_path):
+    env_kw = {"max_episode_steps": 20}
+    model, callback = rc_td3(gym.make(REACH_ROBOT, **env_kw), run_dir=tmp_path / "a", seed=0,
+                             steps_per_iter=10, **SMALL)  # fmt: skip
+    with pytest.raises(ValueError, match=r"learn\(100\) with learning_starts=100 makes no"):
+        model.learn(100, callback=callback)
+    model, callback = rc_td3(gym.make(REACH_ROBOT, **env_kw), run_dir=tmp_path / "b", steps_per_iter=10,
+                             **SMALL)  # fmt: skip
+    with pytest.raises(ValueError, match="pass seed="):
+        model.learn(200, callback=callback)
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
+
+
 def test_a_fraction_of_zero_is_refused_not_replaced():
     for fraction in (0.0, 1.5):
         with pytest.raises(ValueError, match="fraction must be in"):
