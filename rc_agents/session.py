@@ -115,6 +115,24 @@ def resumed_args(args: TrainArgs, state: dict, run_dir: Path) -> TrainArgs:
     return type(args)(**{**saved, **given})
 
 
+RUN_FILES = ("config.json", "metrics.jsonl", "events.out.tfevents.*")
+"""What a run writes before its first checkpoint."""
+
+
+def clear_unfinished(run_dir: Path) -> None:
+    """Remove what a run that ended before its first checkpoint left in ``run_dir`` (a fresh start
+    must not append to its metrics or keep its TensorBoard events), saying so."""
+    stale = sorted(p for pattern in RUN_FILES for p in run_dir.glob(pattern))
+    if stale:
+        print(
+            f"note: {run_dir} held files of an earlier run that wrote no checkpoint "
+            f"({', '.join(p.name for p in stale)}): removed, starting afresh",
+            file=sys.stderr,
+        )
+    for path in stale:
+        path.unlink()
+
+
 class Agent(Protocol):
     """What the session needs from an algorithm."""
 
@@ -313,7 +331,13 @@ class Session:
             if (run_dir / "checkpoint.pt").exists():
                 env.close()
                 raise ConfigError(f"{run_dir} already holds a run; use --resume {run_dir}")
+            if (run_dir / "summary.json").exists():
+                env.close()
+                raise ConfigError(
+                    f"{run_dir} holds a finished run: give another --run-name or remove it"
+                )
             args = dataclasses.replace(args, run_name=name)
+            clear_unfinished(run_dir)
         session = cls(args, algo, run_dir, env, family, margin, floor)
         session._resume_state = state
         if state is None:  # a resumed run said them when it started

@@ -424,3 +424,21 @@ def test_auto_runs_on_families_without_a_paper_threshold(env_id, tmp_path):
     assert config["switch_rule"] == "headroom" and config["switch_fraction"] == 0.05
     low, high = config["base_value_range"]
     assert config["fit_loss_floor"] == -high and high > 0
+
+
+def test_a_fresh_start_in_the_folder_of_a_run_without_checkpoint_starts_clean(tmp_path, capsys):
+    """A run that ended before its first checkpoint leaves config, metrics and TensorBoard files;
+    a fresh run of that name removes them (no appended metrics, no stale events) and says so; a
+    finished run's folder is refused."""
+    old = tmp_path / "again"
+    old.mkdir()
+    (old / "config.json").write_text("{}")
+    (old / "metrics.jsonl").write_text('{"kind": "episode", "step": 1}\n')
+    (old / "events.out.tfevents.1.stale").write_bytes(b"tb")
+    rc_td3.main(tiny(rc_td3, tmp_path, run_name="again"))
+    assert "removed, starting afresh" in capsys.readouterr().err
+    assert not (old / "events.out.tfevents.1.stale").exists()
+    assert read_metrics(old)[0]["step"] > 1  # the stale record is gone
+    (old / "checkpoint.pt").unlink()
+    with pytest.raises(ConfigError, match="holds a finished run"):
+        rc_td3.main(tiny(rc_td3, tmp_path, run_name="again"))
