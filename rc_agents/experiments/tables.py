@@ -16,6 +16,7 @@ aggregate over tasks (rliable) is ``rc_agents.experiments.aggregate``'s.
 
 from __future__ import annotations
 
+import json
 from collections import defaultdict
 from collections.abc import Iterable, Iterator
 
@@ -27,6 +28,7 @@ from rc_agents.experiments.grouping import (
     Comparison,
     Group,
     Labels,
+    Run,
     Stat,
     base_return,
     comparisons,
@@ -160,6 +162,24 @@ def switch_cell(steps: list[float], seeds: int, by_deadline: int = 0) -> str:
     return cell(stat, digits) + switch_mark(len(steps), seeds) + deadline
 
 
+def why_no_switch(run: Run) -> str:
+    """Why an auto run never switched: the notes its config recorded at start (checks that could
+    never pass), else where its last check stood against its threshold."""
+    config = json.loads((run.path / "config.json").read_text(encoding="utf-8"))
+    if config.get("notes"):
+        return "; ".join(config["notes"])
+    checks = [r for r in run.metrics("iteration") if r.get("fit_loss") is not None]
+    if not checks:
+        return "no check was offered a fit loss"
+    last, patience = checks[-1], run.settings.get("switch_patience", 20)
+    threshold = last.get("threshold")
+    against = "" if threshold is None else f" against Γ = {threshold:.4g}"
+    return (
+        f"its rule did not fire: at the last check J = {last['fit_loss']:.4g}{against}, "
+        f"{last.get('below', 0)} of {patience} consecutive checks below"
+    )
+
+
 def switch_table(groups: list[Group]) -> str | None:
     """Auto switch steps per algo, task and w_c (tab:autoswitch), or None without auto runs."""
     sections, with_paper = [], False
@@ -192,9 +212,17 @@ def switch_table(groups: list[Group]) -> str | None:
                     mark = "" if p is None else switch_mark(p[2], paper_results.SEEDS)
                     row.append(MISSING if p is None else pm(p[0], p[1]) + mark)
             rows.append(row)
+        unswitched = [
+            f"- `{run.path.name}`: {why_no_switch(run)}"
+            for g in rc
+            for run in g.runs
+            if run.summary.get("switch_step") is None
+        ]
+        why = "\nNever switched:\n\n" + "\n".join(unswitched) + "\n" if unswitched else ""
         sections.append(
             f"### {rc_name}, {family or 'other'}: switch step [k steps]\n\n"
             + markdown_table(header, rows)
+            + why
         )
     if not sections:
         return None

@@ -760,3 +760,13 @@ def test_task_names_drop_the_namespace_the_module_and_the_version():
     assert grouping.task_name("my_envs:PendulumTerms-v0") == "PendulumTerms"
     assert grouping.task_name("pkg.mod:ns/Task-v3") == "Task"
     assert grouping.task_name("Plain") == "Plain"
+
+
+def test_switch_table_says_why_a_run_never_switched(tmp_path):
+    write_run(tmp_path, "a1", seed=1, switched_at=100_000)
+    write_run(tmp_path, "a2", seed=2, notes=["--switch-patience 20 needs 20 ... never fire"])
+    write_run(tmp_path, "a3", seed=3)
+    table = tables.switch_table(grouping.group_runs(grouping.load_runs(tmp_path)))
+    assert "Never switched:" in table
+    assert "- `a2`: --switch-patience 20 needs 20 ... never fire" in table
+    assert "- `a3`: " in table and "`a1`" not in table
