@@ -58,6 +58,17 @@ def is_step_count(value: object) -> bool:
     return isinstance(value, int) and not isinstance(value, bool) and value >= 0
 
 
+def base_value_range(spec: RewardSpec, gamma: float, rule: str) -> tuple[float, float]:
+    """``(V-, V+)`` of the base reward at ``gamma``; the ``ValueError`` of undeclared bounds names
+    the ``rule`` that needs them."""
+    try:
+        return spec.value_range(spec.base_weights(), gamma)
+    except ValueError as e:
+        raise ValueError(
+            f"the {rule} switch rule derives Gamma from the term bounds: {e}"
+        ) from None
+
+
 def scale_free_margin(spec: RewardSpec, gamma: float, fraction: float) -> float:
     """``fraction * (V+ - V-)``: the drop of the fit loss the ``scale-free`` rule asks for.
 
@@ -65,12 +76,7 @@ def scale_free_margin(spec: RewardSpec, gamma: float, fraction: float) -> float:
     ``ValueError`` when a base term declares no bounds or ``fraction`` is not in (0, 1].
     """
     fraction = check_fraction(fraction)
-    try:
-        low, high = spec.value_range(spec.base_weights(), gamma)
-    except ValueError as e:
-        raise ValueError(
-            f"the scale-free switch rule derives Gamma from the term bounds: {e}"
-        ) from None
+    low, high = base_value_range(spec, gamma, "scale-free")
     if not high > low:
         raise ValueError(f"the base reward's value range [{low}, {high}] is empty")
     return float(fraction) * (high - low)
@@ -79,12 +85,7 @@ def scale_free_margin(spec: RewardSpec, gamma: float, fraction: float) -> float:
 def headroom_floor(spec: RewardSpec, gamma: float) -> float:
     """``-V+``: the lowest fit loss ``J = -Q`` a critic within the base reward's bounds can give,
     the ``headroom`` rule's reference (``ValueError`` when a base term declares no bounds)."""
-    try:
-        _, high = spec.value_range(spec.base_weights(), gamma)
-    except ValueError as e:
-        raise ValueError(
-            f"the headroom switch rule derives Gamma from the term bounds: {e}"
-        ) from None
+    _, high = base_value_range(spec, gamma, "headroom")
     return 0.0 - float(high)  # 0.0, not -0.0, for a reward that is never positive
 
 

@@ -346,29 +346,36 @@ def reweight_pair(algo: str, obs_dim: int, act_dim: int):
     return rounds["term"], rounds["stored"]
 
 
+def interleaved(benchmark, timed, other, group: str, names: tuple[str, str]) -> tuple[float, float]:
+    """Best round of ``timed`` (benchmarked) and of ``other``, the two alternating (each ``other``
+    round is the untimed setup of a ``timed`` round) so both see the same state of the machine."""
+    other_s = []
+
+    def timed_other_round():
+        start = time.perf_counter()
+        other()
+        other_s.append(time.perf_counter() - start)
+
+    timed()  # warm-up
+    other()
+    benchmark.group = group
+    benchmark.pedantic(timed, setup=timed_other_round, rounds=ROUNDS, iterations=1)
+    require(
+        {names[0]: benchmark.stats, names[1]: other_s or None},
+        list(names),
+        "run without --benchmark-disable",
+    )
+    return benchmark.stats.stats.min, min(other_s)
+
+
 @pytest.mark.parametrize("algo", ["td3", "sac"])
 def test_reweight_cost(benchmark, algo):
     """Re-weighting stored terms costs <= 2 % of an update: the best ``term`` round against the
     best ``stored`` round, the two alternating (each ``stored`` round is the untimed setup of a
     ``term`` round) so both see the same state of the machine."""
     term, stored = reweight_pair(algo, 17, 6)
-    stored_s = []
-
-    def timed_stored_round():
-        start = time.perf_counter()
-        stored()
-        stored_s.append(time.perf_counter() - start)
-
-    term()  # warm-up
-    stored()
-    benchmark.group = f"re-weighting {algo} obs 17 act 6"
-    benchmark.pedantic(term, setup=timed_stored_round, rounds=ROUNDS, iterations=1)
-    require(
-        {"term": benchmark.stats, "stored": stored_s or None},
-        ["term", "stored"],
-        "run without --benchmark-disable",
-    )
-    term_s, stored_best = benchmark.stats.stats.min, min(stored_s)
+    group = f"re-weighting {algo} obs 17 act 6"
+    term_s, stored_best = interleaved(benchmark, term, stored, group, ("term", "stored"))
     overhead = 100 * (term_s / stored_best - 1)
     best_seconds[(algo, "reweight", 17)] = term_s / STEPS
     best_seconds[(algo, "stored", 17)] = stored_best / STEPS
@@ -415,23 +422,10 @@ def test_decomposed_critic_cost(benchmark, algo, obs_dim, act_dim):
     """The decomposed critic's wider last layer (and the weighted value it is read through)
     costs <= 5 % of an update: best decomposed round against best scalar round, alternating."""
     decomposed, scalar = critic_pair(algo, obs_dim, act_dim)
-    scalar_s = []
-
-    def timed_scalar_round():
-        start = time.perf_counter()
-        scalar()
-        scalar_s.append(time.perf_counter() - start)
-
-    decomposed()  # warm-up
-    scalar()
-    benchmark.group = f"decomposed critic {algo} obs {obs_dim} act {act_dim}"
-    benchmark.pedantic(decomposed, setup=timed_scalar_round, rounds=ROUNDS, iterations=1)
-    require(
-        {"decomposed": benchmark.stats, "scalar": scalar_s or None},
-        ["decomposed", "scalar"],
-        "run without --benchmark-disable",
+    group = f"decomposed critic {algo} obs {obs_dim} act {act_dim}"
+    split_s, scalar_best = interleaved(
+        benchmark, decomposed, scalar, group, ("decomposed", "scalar")
     )
-    split_s, scalar_best = benchmark.stats.stats.min, min(scalar_s)
     overhead = 100 * (split_s / scalar_best - 1)
     best_seconds[(algo, "decomposed", obs_dim)] = split_s / STEPS
     best_seconds[(algo, "scalar", obs_dim)] = scalar_best / STEPS
