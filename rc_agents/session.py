@@ -360,6 +360,7 @@ class Session:
                 "notes": self.notes,
                 "obs_dim": self.obs_dim,
                 "action_dim": self.action_dim,
+                "episode_steps": getattr(self.env.spec, "max_episode_steps", None),
                 "code_version": self._code_version,
                 "metrics_format": METRICS_FORMAT,
                 "platform": platform_record(),

@@ -32,7 +32,7 @@ IGNORED_KEYS = frozenset(
 """config keys that cannot change the training data or are per-run by nature."""
 DERIVED_KEYS = frozenset(
     {"algo", "reward_family", "reward_spec", "obs_dim", "action_dim"}
-    | {"switch_margin", "fit_loss_floor", "base_value_range"}
+    | {"switch_margin", "fit_loss_floor", "base_value_range", "episode_steps"}
 )
 """config keys that follow from the env flags (``algo`` is kept separately)."""
 CURRICULUM_KEYS = ("curriculum", "switch_step", "reset_on_switch", "env_kwargs.base_terms")
@@ -282,13 +282,16 @@ class Group:
     def normalised(self) -> Callable[[Run], float | None] | None:
         """Run -> normalised ``return_report_last`` (see ``rc_agents.experiments.scores``), None if undefined.
 
-        The episode length is the family's, or the env's ``time_limit`` kwarg, cut by a
-        ``max_episode_steps`` kwarg (``gym.make``'s truncation) where that is shorter. The term
+        The episode length is the family's, or the env's ``time_limit`` kwarg, or the time limit
+        the run recorded (config.json ``episode_steps``), cut by a ``max_episode_steps`` kwarg
+        (``gym.make``'s truncation) where that is shorter. The term
         bounds are the spec record's, or, in a record from before it held them, the env's
         registered spec's."""
+        config = json.loads((self.runs[0].path / "config.json").read_text(encoding="utf-8"))
         limits = (
             self.settings.get("env_kwargs.time_limit")
-            or scores.EPISODE_STEPS.get(str(self.family)),
+            or scores.EPISODE_STEPS.get(str(self.family))
+            or config.get("episode_steps"),
             self.settings.get("env_kwargs.max_episode_steps"),
         )
         known = [int(x) for x in limits if x is not None]
@@ -296,7 +299,6 @@ class Group:
             return None
         term_bounds = scores.recorded_bounds(self.spec)
         if term_bounds is None:
-            config = json.loads((self.runs[0].path / "config.json").read_text(encoding="utf-8"))
             term_bounds = scores.registered_bounds(self.env_id, config.get("env_kwargs") or {})
         bounds = scores.return_bounds(self.spec, term_bounds, min(known))
         if bounds is None:

@@ -189,6 +189,21 @@ def test_normalisation_uses_a_shorter_max_episode_steps(tmp_path):
     assert short.normalised()(run_short) == pytest.approx((500 + 500) / 1000)
 
 
+def test_normalisation_of_an_env_without_a_family_reads_the_recorded_time_limit(tmp_path):
+    """A user's env (no family, no time_limit kwarg): the run's config records its TimeLimit."""
+    for name, limit in (("with", 500), ("without", None)):
+        write_run(tmp_path / name, "r", late={"task": 500.0, "action": 0.0})
+        path = tmp_path / name / "r" / "config.json"  # a family-less spec, its time limit
+        config = json.loads(path.read_text())
+        config["reward_family"] = config["reward_spec"]["family"] = None
+        config["episode_steps"] = limit
+        path.write_text(json.dumps(config))
+    (with_limit,) = grouping.group_runs(grouping.load_runs(tmp_path / "with"))
+    (without,) = grouping.group_runs(grouping.load_runs(tmp_path / "without"))
+    assert with_limit.normalised()(with_limit.runs[0]) == pytest.approx((500 + 500) / 1000)
+    assert without.normalised() is None
+
+
 def test_dm_table_values_marks_and_paper_columns(tmp_path):
     dmc_pair(tmp_path, "finger-spin", 1.0, base=[-80, -82, -78, -80], rc=[560, 570, 550, 560])
     dmc_pair(tmp_path, "walker-walk", 1.0, base=[400, 500, 300, 400], rc=[450, 350, 550, 450])
