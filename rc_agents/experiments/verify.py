@@ -149,7 +149,10 @@ names = {f.name for f in dataclasses.fields(module.Args)}
 flags = {k: v for k, v in saved["flags"].items() if k in names}
 flags["hidden"] = tuple(flags["hidden"])
 flags["env_kwargs"] = tuple(flags["env_kwargs"])
-module.main(module.Args(**flags))
+try:
+    module.main(module.Args(**flags))
+except ValueError as e:  # ConfigError, EnvError: one line, as the agents' own command line says
+    sys.exit(f"error: {e}")
 """
 """The rerun's own process: the agent's Args from the config's fields that this code knows, so
 that it runs with the code of another checkout too (``--code``, first on ``sys.path``)."""

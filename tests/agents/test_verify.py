@@ -112,6 +112,17 @@ def test_cli_exit_status_and_refusals(tmp_path, capsys):
         verify.main(verify.VerifyArgs(str(run)))
 
 
+def test_a_rerun_that_cannot_start_says_why_in_one_line(tmp_path, capfd):
+    run = small_run(rc_td3, tmp_path)
+    config = json.loads((run / "config.json").read_text())
+    (run / "config.json").write_text(json.dumps({**config, "env_id": "no_such_module:Task-v0"}))
+    with pytest.raises(SystemExit, match="the rerun stopped with exit code 1"):
+        verify.main(verify.VerifyArgs(str(run), steps=450))
+    err = capfd.readouterr().err
+    assert "error: cannot make env 'no_such_module:Task-v0'" in err
+    assert "Traceback" not in err
+
+
 def test_cpuinfo_parsing():
     assert provenance.cpu_model(CPUINFO).startswith("Intel(R) Xeon(R) Platinum 8375C")
     assert provenance.isa_flags(CPUINFO) == [
