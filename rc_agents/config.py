@@ -20,7 +20,7 @@ from typing import Any, Literal
 import torch
 
 import rc_envs.kwargs
-from rc_agents.curriculum import RULES, TRANSITIONS, is_step_count
+from rc_agents.curriculum import RELATIVE_RULES, RULES, TRANSITIONS, is_step_count
 from rc_agents.heads import CRITICS, HEAD_LOSSES
 
 
@@ -254,7 +254,7 @@ def check_switch_flags(args: TrainArgs) -> None:
         for name in ("switch_rule", "switch_fraction", "switch_deadline"):
             if getattr(args, name) is not None:
                 raise ConfigError(f"--{flag(name)} is used only with --curriculum auto")
-    if args.switch_rule in ("scale-free", "headroom") and args.switch_threshold is not None:
+    if args.switch_rule in RELATIVE_RULES and args.switch_threshold is not None:
         raise ConfigError(
             "--switch-threshold is the paper rule's Gamma: drop it, or use --switch-rule paper"
         )

@@ -50,6 +50,8 @@ from rc_envs.spec import RewardSpec
 MODES = ("auto", "static", "off")
 RESETS = ("none", "weights", "buffer")
 RULES = ("paper", "scale-free", "headroom")
+RELATIVE_RULES = ("scale-free", "headroom")
+"""the rules whose Gamma follows the highest fit loss seen, from the term bounds."""
 TRANSITIONS = ("hard", "ramp")
 
 

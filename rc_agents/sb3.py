@@ -42,6 +42,7 @@ from rc_agents import rc_td3 as _rc_td3
 from rc_agents.config import DEFAULT_RAMP_STEPS, DEFAULT_RELATIVE_RULE, DEFAULT_SWITCH_FRACTION
 from rc_agents.curriculum import (
     MODES,
+    RELATIVE_RULES,
     RESETS,
     RULES,
     TRANSITIONS,
@@ -338,7 +339,7 @@ class RewardCurriculumCallback(BaseCallback):
             raise ValueError(f"mode 'static' needs a switch_step >= 0, got {switch_step!r}")
         if rule not in (None, *RULES):
             raise ValueError(f"rule must be one of {RULES}, got {rule!r}")
-        if rule in ("scale-free", "headroom") and threshold is not None:
+        if rule in RELATIVE_RULES and threshold is not None:
             raise ValueError("threshold is the paper rule's Gamma: drop it or use rule='paper'")
         if fraction is not None:
             if rule == "paper" or (rule is None and threshold is not None):
@@ -419,7 +420,7 @@ class RewardCurriculumCallback(BaseCallback):
         family = _family(spec, self.training_env)
         threshold, margin, floor, rule = self.threshold, None, None, self.rule
         if self.mode == "auto":
-            if threshold is None and rule not in ("scale-free", "headroom"):
+            if threshold is None and rule not in RELATIVE_RULES:
                 threshold = _DEFAULTS[self._algo]["switch_threshold"].get(family)
             rule = rule or ("paper" if threshold is not None else DEFAULT_RELATIVE_RULE)
             if rule == "paper" and threshold is None:

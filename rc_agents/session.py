@@ -165,6 +165,7 @@ class Session:
         family: str | None,
         margin: float | None = None,
         floor: float | None = None,
+        head_weights: np.ndarray | None = None,
     ):
         self.args, self.algo, self.run_dir = args, algo, run_dir
         self.device = torch.device(args.device)
@@ -204,11 +205,7 @@ class Session:
             deadline=args.switch_deadline,
             device=self.device,
         )
-        self.head_loss_weights = (
-            head_loss_weights(self.spec, args.gamma, args.head_loss)
-            if args.critic == "decomposed"
-            else None
-        )
+        self.head_loss_weights = head_weights
         """None for the scalar critic; the decomposed critic's weight of each term head's loss."""
         try:
             value_high = self.spec.value_range(self.spec.base_weights(), args.gamma)[1]
@@ -310,9 +307,10 @@ class Session:
             raise ConfigError(
                 f"{e} (env family {family!r}); or pass --switch-threshold for the paper rule"
             ) from None
+        head_weights = None
         if args.critic == "decomposed":
             try:
-                head_loss_weights(reward_spec_of(env), args.gamma, args.head_loss)
+                head_weights = head_loss_weights(reward_spec_of(env), args.gamma, args.head_loss)
             except ValueError as e:  # --head-loss range on terms without bounds
                 env.close()
                 raise ConfigError(f"{e}; or pass --head-loss sum") from None
@@ -338,7 +336,7 @@ class Session:
                 )
             args = dataclasses.replace(args, run_name=name)
             clear_unfinished(run_dir)
-        session = cls(args, algo, run_dir, env, family, margin, floor)
+        session = cls(args, algo, run_dir, env, family, margin, floor, head_weights)
         session._resume_state = state
         if state is None:  # a resumed run said them when it started
             for note in session.notes:

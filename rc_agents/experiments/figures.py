@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
+from rc_agents.curriculum import RELATIVE_RULES
 from rc_agents.experiments.grouping import (
     ALGO_NAMES,
     FAMILY_METRICS,
@@ -326,7 +327,7 @@ def term_figures(groups: list[Group], out_dir: Path) -> list[Path]:
 def threshold_curve(run: Run) -> tuple[np.ndarray, np.ndarray]:
     """The Gamma of each check of ``run`` where it logged one that varies (scale-free, headroom):
     (steps, values) up to its switch; empty for a constant Gamma (drawn as a line) or none."""
-    if run.settings.get("switch_rule") not in ("scale-free", "headroom"):
+    if run.settings.get("switch_rule") not in RELATIVE_RULES:
         return np.empty(0), np.empty(0)
     points = []
     for r in run.metrics("iteration"):
