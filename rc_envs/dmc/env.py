@@ -46,7 +46,7 @@ class DMControlEnv(gym.Env):
     ## Observation Space
     dm_control's observation dict flattened to one ``float32`` vector, keys in dm_control's own
     order (``task.get_observation``), each key raveled. ``observation_keys`` gives the layout as
-    ``(key, start, stop)`` and ``docs/envs.md`` lists it for every task.
+    ``(key, start, stop)`` and ``docs/envs/dmc.md`` lists it for every task.
 
     ## Rewards
     ``r = r_b + w_c * r_c`` with, in ``info["reward_terms"]`` (unweighted, Python floats):
