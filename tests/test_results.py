@@ -125,3 +125,57 @@ def test_every_window_table_is_its_commands_output(readme):
         rows = [_row(line)[-width:] for line in printed if line.startswith("|")][2:]
         for line in table[2:]:
             assert _row(line)[-width:] in rows, f"`windows {' '.join(argv)}` does not print {line}"
+
+
+BOLD = re.compile(r"\*\*([^*]+?)\*\*")
+FIGURE = re.compile(r"([−+-]?\d+(?:\.\d+)?) ± (\d+(?:\.\d+)?)")
+PAGES = [ROOT / "README.md", *sorted(RESULTS.glob("**/README.md"))]
+
+
+def _number(text: str) -> float:
+    return float(text.replace("−", "-"))
+
+
+def bold_figures(page: Path) -> list[str]:
+    """Every bold ``mean ± std`` of a page (a bold phrase may span lines), outside the table
+    columns that hold the paper's values (which carry the paper's marks)."""
+    prose, cells, header = [], [], None
+    for line in page.read_text(encoding="utf-8").split("\n"):
+        if not line.startswith("|"):
+            prose.append(line)
+            header = None
+        elif header is None:
+            header = _row(line)
+        else:
+            named = zip(header, _row(line), strict=False)
+            cells += [c for name, c in named if not name.startswith("paper")]
+    found = BOLD.findall("\n".join(prose)) + [b for c in cells for b in BOLD.findall(c)]
+    return [b for b in found if FIGURE.search(b)]
+
+
+def separated_sides() -> list[tuple[float, float]]:
+    """(mean, std) of each side of every comparison that a claims table calls separated."""
+    sides = []
+    for table in RESULTS.glob("**/tables/claims.md"):
+        for line in table.read_text(encoding="utf-8").split("\n"):
+            cells = _row(line) if line.startswith("| ") else []
+            if cells and cells[-1] == "separated":
+                for text in (cells[4], cells[6]):
+                    mean, std = FIGURE.search(text).groups()
+                    sides.append((_number(mean), _number(std)))
+    return sides
+
+
+@pytest.mark.parametrize("page", PAGES, ids=lambda p: str(p.relative_to(ROOT)))
+def test_bold_figures_are_separated_in_the_claims_table(page):
+    """A bold ``mean ± std`` in the pages is one side of a comparison that the claims table calls
+    separated (at the figure's precision): bold never marks touching, overlapping or 2-seed bands."""
+    sides = separated_sides()
+    assert sides, "no claims table calls any comparison separated"
+    for bold in bold_figures(page):
+        mean, std = FIGURE.search(bold).groups()
+        digits = len(mean.split(".")[1]) if "." in mean else 0
+        tol = 0.5 * 10**-digits + 0.05 * 10 ** -min(digits, 1)
+        assert any(
+            abs(m - _number(mean)) <= tol and abs(s - _number(std)) <= tol for m, s in sides
+        ), f"{page.name}: **{bold}** is bold, but no separated claim has a side {mean} ± {std}"

@@ -199,11 +199,13 @@ def _key(value: Any) -> str:
 
 @dataclass(frozen=True)
 class Stat:
-    """Mean and sample standard deviation (0 for one value) of ``n`` values."""
+    """Mean and sample standard deviation (``n − 1``; 0 for one value) of ``n`` values, and the
+    values where they are known (not for the paper's cells)."""
 
     mean: float
     std: float
     n: int
+    values: tuple[float, ...] = field(default=(), compare=False, repr=False)
 
     @classmethod
     def of(cls, values: Iterable[float]) -> Stat | None:
@@ -213,7 +215,7 @@ class Stat:
             return None
         mean = math.fsum(v) / len(v)
         var = math.fsum((x - mean) ** 2 for x in v) / (len(v) - 1) if len(v) > 1 else 0.0
-        return cls(mean, math.sqrt(var), len(v))
+        return cls(mean, math.sqrt(var), len(v), tuple(v))
 
 
 @dataclass(frozen=True)

@@ -11,6 +11,8 @@ Reads every run directory below the runs folder that has ``config.json`` and ``s
 - ``tables/switch_steps.md``: the auto switch step per task and ``w_c`` (k steps);
 - ``tables/robot.md``, ``tables/highway.md``, ``tables/pusht.md``: a task family's return, r_b,
   r_c and success rate per ``w_c``;
+- ``tables/claims.md``: every comparison of two configurations of a cell, with n, the bootstrap
+  interval of the difference and the verdict (``rc_agents.experiments.claims``);
 - ``tables/all_configs.md``: every configuration (static switches, reset ablations, ...);
 - ``tables/runs.md``: every run, one row a seed (return, r_b, r_c, success rate, switch step);
 - ``tables/aggregate.md``: rliable's IQM and probability of improvement over tasks (needs the
@@ -33,6 +35,7 @@ from typing import Annotated
 import tyro
 
 from rc_agents.experiments.aggregate import aggregate_table
+from rc_agents.experiments.claims import claims_table
 from rc_agents.experiments.grouping import FAMILY_TITLES, Group, group_runs, load_runs
 from rc_agents.experiments.tables import (
     all_configs_table,
@@ -69,8 +72,8 @@ class ReportArgs:
 
 
 TABLES = (
-    "td3_dm", "sac_dm", "switch_steps", "switch_rules", *FAMILY_TITLES, "aggregate", "all_configs",
-    "runs",
+    "td3_dm", "sac_dm", "switch_steps", "switch_rules", *FAMILY_TITLES, "aggregate", "claims",
+    "all_configs", "runs",
 )  # fmt: skip
 TITLES = {
     "td3_dm": "RC-TD3 vs TD3 on DM Control",
@@ -79,6 +82,7 @@ TITLES = {
     "switch_rules": "Switch rules replayed on the logged fit losses",
     **FAMILY_TITLES,
     "aggregate": "Aggregate over tasks",
+    "claims": "Claims: which differences the seeds support",
     "all_configs": "All configurations",
     "runs": "Every run",
 }
@@ -99,6 +103,7 @@ def build_tables(groups: list[Group], args: ReportArgs) -> dict[str, str]:
         print('note: aggregate skipped: rliable is not installed (pip install -e ".[report]")')
     else:
         out["aggregate"] = aggregate_table(groups, args.bootstrap_reps, args.bootstrap_seed)
+    out["claims"] = claims_table(groups)
     out["all_configs"] = all_configs_table(groups)
     out["runs"] = runs_table(groups)
     return {k: v for k, v in out.items() if v is not None}

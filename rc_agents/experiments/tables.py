@@ -20,7 +20,7 @@ import json
 from collections import defaultdict
 from collections.abc import Iterable, Iterator
 
-from rc_agents.experiments import paper_results, switch_replay
+from rc_agents.experiments import paper_results, separation, switch_replay
 from rc_agents.experiments.grouping import (
     ALGO_NAMES,
     FAMILY_METRICS,
@@ -61,13 +61,14 @@ def cell(stat: Stat | None, digits: int = 0, n: int | None = None) -> str:
 
 
 def marks(a: Stat | None, b: Stat | None) -> tuple[str, str]:
-    """The paper's marks of two cells: ``u`` on the higher mean, ``b`` (instead) where the
-    ±std bands do not overlap (both need 2+ seeds); ``""`` otherwise and on ties."""
+    """The paper's marks of two cells: ``u`` on the higher mean, ``b`` (instead) where the two
+    are separated (``separation.verdict``: 3+ seeds a side, the ±std bands apart and, with the
+    seeds' values, the bootstrap interval of the difference clear of 0); ``""`` otherwise and on
+    ties."""
     if a is None or b is None or a.mean == b.mean:
         return "", ""
-    hi, lo = (a, b) if a.mean > b.mean else (b, a)
-    mark = "b" if hi.n > 1 and lo.n > 1 and hi.mean - hi.std > lo.mean + lo.std else "u"
-    return (mark, "") if hi is a else ("", mark)
+    mark = "b" if separation.verdict(a, b) == separation.SEPARATED else "u"
+    return (mark, "") if a.mean > b.mean else ("", mark)
 
 
 def marked(text: str, mark: str) -> str:
@@ -136,8 +137,9 @@ def dm_table(groups: list[Group], algo: str) -> str | None:
         f"Episode return at the report weight w_c = {_report_w_c(all_groups)} by training w_c: "
         f"mean ± std over seeds "
         f"({n} per cell unless marked n=) of each run's mean over the episodes that ended in its "
-        f"last {_window(all_groups)} steps. <u>Underlined</u>: the higher mean; **bold**: the "
-        f"±std bands do not overlap (the paper's marks, applied to its values too). Paper: "
+        f"last {_window(all_groups)} steps. <u>Underlined</u>: the higher mean; **bold**: "
+        f"separated in the claims table (3+ seeds a side, the ±std bands apart, the bootstrap "
+        f"interval of the difference clear of 0; the paper's values by their bands). Paper: "
         f"its appendix table ({paper_results.SEEDS} seeds, 2M steps).\n\n"
         + markdown_table(header, rows)
     )
