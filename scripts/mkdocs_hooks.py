@@ -1,4 +1,5 @@
-"""MkDocs hooks for `make docs`: README.md as the home page, and code fences as GitHub shows them.
+"""MkDocs hooks for `make docs`: README.md as the home page, code fences as GitHub shows them, and
+the docstrings' Sphinx roles as code.
 
 README.md lives at the repository root and links into docs/ (``docs/agents.md``); the site is built
 from docs/, so its home page is README.md with the ``docs/`` prefix of those links removed. A
@@ -9,13 +10,19 @@ pages put a file name there (```` ```diff rc_agents/nets.py ````) or a directive
 tests/test_tutorials.py reads (```` ```text rtol=0.2 ````). SuperFences would not open such a
 fence at all, so the hook keeps the language, shows a file name as the block's title and drops
 the directives.
+
+The docstrings are also read by ``help()``, and a few name other objects with Sphinx roles
+(``:class:`TermRange```); ``SphinxRoles``, a griffe extension that mkdocs.yml gives mkdocstrings,
+shows such a name as code instead of the role's markup.
 """
 
 from __future__ import annotations
 
 import re
 from pathlib import Path
+from typing import Any
 
+import griffe
 from mkdocs.config.defaults import MkDocsConfig
 from mkdocs.structure.files import File, Files
 from mkdocs.structure.pages import Page
@@ -23,6 +30,7 @@ from mkdocs.structure.pages import Page
 README = Path(__file__).resolve().parents[1] / "README.md"
 # The target of a markdown link or image, ``](docs/...)``, or an HTML ``src="docs/..."``.
 DOCS_LINK = re.compile(r"(\]\(|src=\")docs/")
+ROLE = re.compile(r":(?:class|meth|func|attr|mod|data|obj|exc):`~?([^`]+)`")
 FENCE_INFO = re.compile(r"^(?P<open>[ \t]*(?:`{3,}|~{3,})[\w+-]+)[ \t]+(?P<rest>\S.*)$", re.M)
 
 
@@ -54,3 +62,11 @@ def on_files(files: Files, config: MkDocsConfig) -> Files:
 def on_page_markdown(markdown: str, page: Page, config: MkDocsConfig, files: Files) -> str:
     """Open every fence SuperFences would not."""
     return fences(markdown)
+
+
+class SphinxRoles(griffe.Extension):
+    """Rewrite ``:role:`name``` in every docstring to the code span ``name``."""
+
+    def on_object(self, *, obj: griffe.Object, **kwargs: Any) -> None:
+        if obj.docstring is not None:
+            obj.docstring.value = ROLE.sub(r"``\1``", obj.docstring.value)
