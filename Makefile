@@ -10,7 +10,7 @@ TORCH_INDEX ?=
 export MUJOCO_GL ?= egl
 export PYOPENGL_PLATFORM ?= egl
 
-.PHONY: venv demo test test-slow bench mutants results lint format clean
+.PHONY: venv demo test test-slow bench mutants results lint format docs docs-check animations clean
 
 venv: $(VENV)/.installed
 
@@ -59,6 +59,26 @@ lint: venv
 format: venv
 	$(VENV)/bin/ruff format .
 	$(VENV)/bin/ruff check --fix .
+
+# The docs site (mkdocs.yml) from docs/ and the README into site/. Strict: a broken link or anchor,
+# a missing image, a page left out of the nav or a docstring that fails to render fails the build.
+# (NO_MKDOCS_2_WARNING: Material prints an end-of-life notice on every build.)
+$(VENV)/.docs-installed: $(VENV)/.installed
+	$(PIP) install -q -e ".[docs]"
+	touch $@
+
+docs: $(VENV)/.docs-installed
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict
+
+# The built site opened in headless Chromium (Debian's, installed if missing): screenshots of the
+# home page and an env page, every image they show fetched, the search answering. Not run by CI.
+docs-check: docs
+	command -v chromium >/dev/null || (apt-get update -qq && apt-get install -y -qq chromium)
+	$(PY) scripts/docs_check.py site --out build/docs-check
+
+# One animation of every registered ID into docs/img/envs/ (committed; not run by CI).
+animations: venv
+	$(PY) scripts/animations.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache .benchmarks *.egg-info

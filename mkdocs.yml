@@ -72,7 +72,7 @@ not_in_nav: |
 nav:
   - Home: index.md
   - Environments:
-      - envs.md
+      - Overview: envs.md
       - DM Control: envs/dmc.md
       - Mobile robot: envs/robot.md
       - PushT: envs/pusht.md

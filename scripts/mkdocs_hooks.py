@@ -12,8 +12,8 @@ fence at all, so the hook keeps the language, shows a file name as the block's t
 the directives.
 
 The docstrings are also read by ``help()``, and a few name other objects with Sphinx roles
-(``:class:`TermRange```); ``SphinxRoles``, a griffe extension that mkdocs.yml gives mkdocstrings,
-shows such a name as code instead of the role's markup.
+(``:class:`TermRange```) or open a literal block with ``::``; ``SphinxRoles``, a griffe extension
+that mkdocs.yml gives mkdocstrings, shows such a name as code and ends such a line with one colon.
 """
 
 from __future__ import annotations
@@ -31,6 +31,7 @@ README = Path(__file__).resolve().parents[1] / "README.md"
 # The target of a markdown link or image, ``](docs/...)``, or an HTML ``src="docs/..."``.
 DOCS_LINK = re.compile(r"(\]\(|src=\")docs/")
 ROLE = re.compile(r":(?:class|meth|func|attr|mod|data|obj|exc):`~?([^`]+)`")
+LITERAL_BLOCK = re.compile(r"::$", re.M)
 FENCE_INFO = re.compile(r"^(?P<open>[ \t]*(?:`{3,}|~{3,})[\w+-]+)[ \t]+(?P<rest>\S.*)$", re.M)
 
 
@@ -65,8 +66,10 @@ def on_page_markdown(markdown: str, page: Page, config: MkDocsConfig, files: Fil
 
 
 class SphinxRoles(griffe.Extension):
-    """Rewrite ``:role:`name``` in every docstring to the code span ``name``."""
+    """Rewrite ``:role:`name``` in every docstring to the code span ``name``, a closing ``::``
+    to ``:`` (the indented block after it is code in markdown too)."""
 
     def on_object(self, *, obj: griffe.Object, **kwargs: Any) -> None:
         if obj.docstring is not None:
-            obj.docstring.value = ROLE.sub(r"``\1``", obj.docstring.value)
+            text = ROLE.sub(r"``\1``", obj.docstring.value)
+            obj.docstring.value = LITERAL_BLOCK.sub(":", text)
