@@ -8,7 +8,8 @@ The full reward ``r_b + w_c r_c`` is maximised by ``a = g / (1 + w_c)``: at ``w_
 action cost (+1.85 per episode). 10-step episodes, gamma 0.5: a learned critic has
 ``Q(s, pi(s)) ~ 2``, so the fit loss ``-Q`` goes from about 0 (untrained) to about -2 (fitted); the
 switch threshold -1.75 asks for a base error below about 0.1 per step (TD3 and SAC fit to about
--1.85 before the switch).
+-1.85 before the switch). The single-file agents of ``standalone/`` train here too, from the same
+flags; their episodes come from their TensorBoard events.
 """
 
 from __future__ import annotations
@@ -18,10 +19,12 @@ import json
 import gymnasium as gym
 import numpy as np
 import pytest
+from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
 from rc_agents import rc_sac, rc_td3
 from rc_agents.runlog import read_metrics
 from rc_envs import DecomposedReward, RewardSpec
+from tests.agents.standalone_files import standalone_sac, standalone_td3
 
 EPISODE = 10
 
@@ -64,24 +67,52 @@ if "Track-v0" not in gym.registry:
 TRACK = "tests.agents.test_curriculum_learning:Track-v0"
 
 
+FLAGS = dict(
+    env_id=TRACK, total_timesteps=5_000, steps_per_iter=250, learning_starts=500, batch_size=64,
+    hidden=(64, 64), gamma=0.5, learning_rate=1e-3, curriculum="auto", switch_threshold=-1.75,
+    switch_patience=3,
+)  # fmt: skip
+
+
 def train(module, tmp_path, seed: int = 1) -> tuple[list[dict], dict]:
     """Episodes and summary of a 5000-step auto-curriculum run (10-20 s on one core)."""
+    if module in (standalone_td3, standalone_sac):
+        return train_standalone(module, tmp_path, seed)
     args = module.Args(
-        env_id=TRACK, total_timesteps=5_000, steps_per_iter=250, learning_starts=500,
-        batch_size=64, hidden=(64, 64), gamma=0.5, learning_rate=1e-3,
-        curriculum="auto", switch_threshold=-1.75, switch_patience=3,
-        eval_every=0, checkpoint_every=0, runs_dir=str(tmp_path), run_name="track",
+        **FLAGS, eval_every=0, checkpoint_every=0, runs_dir=str(tmp_path), run_name="track",
         progress=False, seed=seed,
     )  # fmt: skip
     summary = module.main(args)
     return read_metrics(tmp_path / "track", "episode"), summary
 
 
+def train_standalone(module, tmp_path, seed: int) -> tuple[list[dict], dict]:
+    """The same run of a single-file agent, its episodes and switch step read from TensorBoard."""
+    argv = [f"--runs-dir={tmp_path}", "--run-name=track", f"--seed={seed}"]
+    for name, value in FLAGS.items():
+        values = value if isinstance(value, tuple) else (value,)
+        argv += [f"--{name.replace('_', '-')}", *map(str, values)]
+    events = EventAccumulator(module.main(module.parse_args(argv)))
+    events.Reload()
+    keys = ("phase", "return_base", "term/effort")
+    series = [events.Scalars(f"episode/{key}") for key in keys]
+    episodes = [
+        {"step": points[0].step, **{k: p.value for k, p in zip(keys, points, strict=True)}}
+        for points in zip(*series, strict=True)
+    ]
+    switches = events.Scalars("switch/phase") if "switch/phase" in events.Tags()["scalars"] else []
+    return episodes, {"switch_step": switches[0].step if switches else None}
+
+
 def mean(episodes: list[dict], key: str) -> float:
     return float(np.mean([e[key] for e in episodes]))
 
 
-@pytest.mark.parametrize("module", [rc_td3, rc_sac], ids=["td3", "sac"])
+@pytest.mark.parametrize(
+    "module",
+    [rc_td3, rc_sac, standalone_td3, standalone_sac],
+    ids=["td3", "sac", "standalone-td3", "standalone-sac"],
+)
 def test_phase_0_learns_the_base_reward_switches_and_phase_1_keeps_it(module, tmp_path):
     episodes, summary = train(module, tmp_path)
     switch = summary["switch_step"]
