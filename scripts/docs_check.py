@@ -4,10 +4,11 @@
 
 Serves the site on a free local port and drives Debian's Chromium over the DevTools protocol (on
 a pipe, so nothing beyond the standard library). For the home page and one env page it waits for
-every ``<img>`` to finish, requires each to have decoded (a natural width > 0) after a 200 from
-the server, and takes a screenshot. Then it opens the home page with ``?q=curriculum``, which
-Material's search reads, waits for the search worker to list results and takes a third. Writes
-``home.png``, ``env.png`` and ``search.png`` to ``--out``; exits 1 naming what failed.
+every ``<img>`` to finish, requires each to have decoded (a natural width > 0) after a 200 (or a
+304) from the server, and screenshots the whole page. Then it opens the home page with
+``?q=curriculum``, which Material's search reads, waits for the search worker to list results
+and screenshots that.
+Writes ``home.png``, ``env.png`` and ``search.png`` to ``--out``; exits 1 naming what failed.
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from urllib.parse import urljoin, urlsplit
 PAGES = {"home": "", "env": "envs/dmc/"}
 QUERY = "curriculum"
 WIDTH, HEIGHT = 1280, 1600
+FULL_HEIGHT = 12000  # px: a whole page down to its images, within a PNG a viewer opens
 TIMEOUT = 60.0  # s, for a page to load, its images to finish and the search to answer
 IMAGES = "Array.from(document.images).map(i => [i.getAttribute('src'), i.complete, i.naturalWidth])"
 RESULTS = (
@@ -133,10 +135,13 @@ class Browser:
             time.sleep(0.2)
         return False
 
-    def screenshot(self, path: Path) -> None:
-        path.write_bytes(
-            base64.b64decode(self.call("Page.captureScreenshot", format="png")["data"])
-        )
+    def screenshot(self, path: Path, whole: bool = True) -> None:
+        """The viewport, or ``whole``: the page from its top, at most FULL_HEIGHT pixels."""
+        height = min(self.evaluate("document.documentElement.scrollHeight"), FULL_HEIGHT)
+        clip = {"x": 0, "y": 0, "width": WIDTH, "height": height, "scale": 1}
+        shot = {"captureBeyondViewport": True, "clip": clip} if whole else {}
+        data = self.call("Page.captureScreenshot", format="png", **shot)["data"]
+        path.write_bytes(base64.b64decode(data))
 
     def close(self) -> None:
         self._proc.kill()
@@ -155,7 +160,7 @@ def check_page(browser: Browser, server: Server, url: str, shot: Path) -> list[s
     problems = [] if images else [f"{url}: no images"]
     for src, complete, width in images:
         code = server.status.get(urlsplit(urljoin(url, src)).path)
-        if code != 200 or not complete or width == 0:
+        if code not in (200, 304) or not complete or width == 0:  # 304: cached by an earlier page
             problems.append(f"{url}: image {src}: HTTP {code}, complete {complete}, width {width}")
     print(f"{url}: {len(images)} images, {len(images) - len(problems)} loaded -> {shot}")
     return problems
@@ -167,7 +172,7 @@ def check_search(browser: Browser, server: Server, base: str, shot: Path) -> lis
     browser.open(url)
     browser.wait(RESULTS + "[0] > 0")
     count, meta = browser.evaluate(RESULTS)
-    browser.screenshot(shot)
+    browser.screenshot(shot, whole=False)
     index = server.status.get("/search/search_index.json")
     print(f"{url}: search index HTTP {index}, {count} results shown ({meta.strip()!r}) -> {shot}")
     return [] if count else [f"{url}: no search results for {QUERY!r} (index: HTTP {index})"]
