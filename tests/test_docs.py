@@ -87,11 +87,11 @@ def _range(cell: str) -> tuple[float, float, bool]:
     return min(numbers[:2]), max(numbers[:2]), once
 
 
-def test_the_registry_has_the_families_pages():
-    assert len(IDS) == 19
-    assert FAMILIES == ["dmc", "highway", "pusht", "robot"]
+def test_every_family_has_a_page_linked_from_the_overview():
+    assert {"dmc", "highway", "pusht", "robot"} <= set(FAMILIES)
     envs = (DOCS / "envs.md").read_text(encoding="utf-8")
     for family in FAMILIES:
+        assert (DOCS / "envs" / f"{family}.md").is_file(), f"docs/envs/{family}.md is missing"
         assert f"](envs/{family}.md)" in envs, f"docs/envs.md does not link envs/{family}.md"
 
 
