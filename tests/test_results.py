@@ -128,7 +128,7 @@ def test_every_window_table_is_its_commands_output(readme):
 
 
 BOLD = re.compile(r"\*\*([^*]+?)\*\*")
-FIGURE = re.compile(r"([−+-]?\d+(?:\.\d+)?) ± (\d+(?:\.\d+)?)")
+FIGURE = re.compile(r"([−+-]?\d+(?:\.\d+)?)\s*±\s*(\d+(?:\.\d+)?)")
 PAGES = [ROOT / "README.md", *sorted(RESULTS.glob("**/README.md"))]
 
 

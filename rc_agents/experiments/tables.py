@@ -270,11 +270,14 @@ def all_configs_table(groups: list[Group]) -> str:
             ]
         )
     header = ["algo", "task", "settings", "w_c", "variant", "seeds", "return (report w_c)"]
-    header += ["base return", "normalised", "switched", "switch step [k]"]
+    header += ["phase-0 return", "normalised", "switched", "switch step [k]"]
     return (
         f"Every configuration of the runs (one row each; seeds averaged, nothing else): "
-        f"mean ± std over seeds of the last-{_window(groups)}-steps means. *settings*: the flags "
-        f"that tell the configurations of an algorithm apart.\n\n" + markdown_table(header, rows)
+        f"mean ± sample std over seeds of the last-{_window(groups)}-steps means. *settings*: the "
+        f"flags that tell the configurations of an algorithm apart. *phase-0 return*: the return "
+        f"of the reward phase 0 trains on — r_b, plus w_c times the subset's terms where phase 0 "
+        f"trains on a subset (r_gpv, ...); r_b alone is in the family and runs tables.\n\n"
+        + markdown_table(header, rows)
     )
 
 

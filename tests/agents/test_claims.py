@@ -67,10 +67,13 @@ def test_claims_pair_the_baseline_with_every_configuration_and_rc_with_its_varia
         if line.startswith("| finger-spin |")
     ]
     compared = [(r[3], r[5]) for r in rows if r[2] == "return (report w_c)"]
+    # the never-switching run is compared with the baseline only
     assert compared == [
-        ("TD3", "RC-TD3"), ("TD3", "RC-TD3, ramp 100k"), ("TD3", "TD3 on r_b"),
+        ("TD3", "RC-TD3"),
+        ("TD3", "RC-TD3, ramp 100k"),
+        ("TD3", "TD3 on r_b"),
         ("RC-TD3", "RC-TD3, ramp 100k"),
-    ]  # fmt: skip: the never-switching run is compared with the baseline only
+    ]
     by_pair = {(r[3], r[5], r[2]): r for r in rows}
     rc = by_pair[("TD3", "RC-TD3", "return (report w_c)")]
     assert rc[4] == "-80.0 ± 1.0 (n=3)" and rc[6] == "310.0 ± 10.0 (n=3)"
