@@ -10,7 +10,7 @@ TORCH_INDEX ?=
 export MUJOCO_GL ?= egl
 export PYOPENGL_PLATFORM ?= egl
 
-.PHONY: venv demo test test-slow bench mutants results lint format docs docs-check animations clean
+.PHONY: venv demo test test-slow bench wheel-test mutants results lint format docs docs-check animations clean
 
 venv: $(VENV)/.installed
 
@@ -37,6 +37,13 @@ test-slow: venv
 
 bench: venv
 	$(PY) -m pytest -q -m benchmark tests/benchmarks --benchmark-columns=mean,stddev,ops,rounds
+
+# `python -m build` (sdist + wheel) in a temporary copy of the tree, the wheel's files checked, the
+# wheel installed with [agents,highway] into a fresh venv outside the checkout (the same torch as
+# .venv's) and used there: one env of every family, `--help` of both agents, the standalone/ agents.
+wheel-test: venv
+	$(PIP) install -q "build>=1.2"
+	$(PY) scripts/wheel_test.py --torch "$(TORCH)" --torch-index "$(TORCH_INDEX)"
 
 # Targeted mutation testing: each bug listed in scripts/mutants.py must fail the tests named beside
 # it (applied one at a time in a temporary git worktree of HEAD). Not part of `make test`: run it

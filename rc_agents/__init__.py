@@ -13,4 +13,11 @@ the report, scores, publish, the demo): it runs the agents as commands and reads
 and nothing in the agents' wing imports it (tests/test_layout.py checks the import graph).
 """
 
-__version__ = "0.1.0"
+import importlib.metadata
+
+# pyproject.toml is the one place the version is written; a source tree that was never installed
+# has no metadata to read it from.
+try:
+    __version__ = importlib.metadata.version("reward-curriculum")
+except importlib.metadata.PackageNotFoundError:
+    __version__ = "0+unknown"

@@ -9,6 +9,7 @@
 
 from __future__ import annotations
 
+import importlib.metadata
 import os
 import sys
 
@@ -41,7 +42,12 @@ __all__ = [
     "VectorReward",
     "reward_spec_of",
 ]
-__version__ = "0.1.0"
+# pyproject.toml is the one place the version is written; a source tree that was never installed
+# has no metadata to read it from.
+try:
+    __version__ = importlib.metadata.version("reward-curriculum")
+except importlib.metadata.PackageNotFoundError:
+    __version__ = "0+unknown"
 
 
 register_dmc_envs()
