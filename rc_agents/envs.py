@@ -54,6 +54,27 @@ def make_env(env_id: str, w_c: float | None = None, kwargs: dict | None = None) 
     return env
 
 
+def probe_first_step(env_id: str, w_c: float | None = None, kwargs: dict | None = None) -> None:
+    """Reset a fresh copy of the env and take one step at the middle of the action space, so that
+    an error in the reward terms (a ``terms_fn`` typo, a missing or non-finite term) stops a run
+    before it writes anything. The copy is closed again; the run's own env is not touched, so its
+    random streams are the same with or without the probe.
+
+    Raises ``EnvError`` naming the env and what its first step raised.
+    """
+    env = make_env(env_id, w_c, kwargs)
+    try:
+        env.reset(seed=0)
+        space = env.action_space
+        middle = ((space.low + space.high) / 2).astype(space.dtype)
+        *_, info = env.step(middle)
+        checked_terms(reward_spec_of(env), info)
+    except Exception as e:  # whatever the user's reward code raises, said in one line
+        raise EnvError(f"env {env_id!r}: its first step failed: {type(e).__name__}: {e}") from None
+    finally:
+        env.close()
+
+
 def checked_terms(spec: RewardSpec, info: dict[str, Any]) -> np.ndarray:
     """One step's ``info["reward_terms"]`` as the term vector (float64, spec order).
 

@@ -54,7 +54,14 @@ from rc_agents.config import (
     resolve_switch,
 )
 from rc_agents.curriculum import RewardCurriculum, headroom_floor, scale_free_margin
-from rc_agents.envs import EnvError, EpisodeTracker, checked_terms, make_env, reward_family
+from rc_agents.envs import (
+    EnvError,
+    EpisodeTracker,
+    checked_terms,
+    make_env,
+    probe_first_step,
+    reward_family,
+)
 from rc_agents.evaluation import evaluate
 from rc_agents.heads import head_loss_weights
 from rc_agents.provenance import platform_record, same_platform
@@ -319,6 +326,12 @@ class Session:
             try:
                 check(args, env)
             except ConfigError:
+                env.close()
+                raise
+        if state is None and family is None:  # a user's reward: its terms fail here, not at step 1
+            try:
+                probe_first_step(args.env_id, args.w_c, parse_env_kwargs(args.env_kwargs))
+            except EnvError:
                 env.close()
                 raise
         if state is None:

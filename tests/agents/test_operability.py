@@ -19,7 +19,7 @@ from rc_agents.envs import EnvError
 from rc_agents.experiments import grouping, publish
 from rc_agents.runlog import METRICS_FORMAT, WALL_CLOCK_KEYS, read_metrics
 from rc_agents.session import Session, code_version
-from rc_envs import RewardSpec
+from rc_envs import DecomposedReward, RewardSpec
 from tests.agents.crashing import Crash, crash_after
 from tests.agents.toy_envs import PENDULUM
 
@@ -305,6 +305,41 @@ def test_collect_refuses_a_bad_term_before_anything_is_stored(env, tmp_path):
     assert len(run.buffer) == 4 and run.tracker.length == 4  # steps 1-4 only
     run.bar.close()
     run.logger.close()
+
+
+def typo_terms(obs, action, reward, next_obs, info) -> dict[str, float]:
+    """A user's terms_fn with a typo: Pendulum's info has no such key."""
+    return {"task": info["rewrd"], "action": 0.0}
+
+
+def make_typo_terms(w_c: float = 1.0) -> gym.Env:
+    spec = RewardSpec(terms=("task", "action"), base={"task": 1.0}, constraint={"action": 1.0})
+    return DecomposedReward(gym.make("Pendulum-v1"), typo_terms, spec.with_w_c(w_c))
+
+
+for _id, _entry, _kwargs in (
+    ("TypoTerms-v0", make_typo_terms, {}),
+    ("BadTermsAtOnce-v0", BadTerms, {"at": 1, "drop": True}),
+):
+    if _id not in gym.registry:
+        gym.register(_id, entry_point=_entry, kwargs=_kwargs)
+
+
+@pytest.mark.parametrize(
+    ("env", "message"),
+    [
+        ("TypoTerms-v0", "KeyError: 'rewrd'"),
+        ("BadTermsAtOnce-v0", r"ValueError: info\['reward_terms'\] has no term 'action'"),
+    ],
+)
+def test_an_error_in_the_terms_stops_the_run_before_its_folder_is_written(env, message, tmp_path):
+    env_id = f"tests.agents.test_operability:{env}"
+    args = tiny(rc_td3, tmp_path, env_id=env_id, switch_threshold=-1.0, run_name="typo")
+    with pytest.raises(
+        EnvError, match=f"{re.escape(repr(env_id))}: its first step failed: {message}"
+    ):
+        Session.start(args, "rc_td3", rc_td3.DEFAULTS, rc_td3.check_args)
+    assert not (tmp_path / "typo").exists()
 
 
 def test_a_non_finite_action_stops_the_run_in_one_line(tmp_path):
