@@ -676,4 +676,20 @@ class Session:
         self.env.close()
         if self._eval_env is not None:
             self._eval_env.close()
+        print(self._closing_line(summary), file=sys.stderr, flush=True)
         return summary
+
+    def _closing_line(self, summary: dict[str, Any]) -> str:
+        """The line every run ends with, whatever the flags: its folder and its summary."""
+        value = summary.get("return_report_last")
+        ret = "–" if value is None else f"{value:.1f}"
+        switch = summary.get("switch_step")
+        phase = (
+            ""
+            if self.args.curriculum == "off"
+            else (", never switched" if switch is None else f", switched at step {switch}")
+        )
+        return (
+            f"finished {self.step} steps: {self.run_dir} (summary.json: return {ret} at the "
+            f"report w_c over the last {self.args.summary_window} steps{phase})"
+        )

@@ -58,6 +58,19 @@ def test_status_lines_only_without_the_bar_and_never_with_print_every_0(tmp_path
     assert "step=" not in capsys.readouterr().out
 
 
+def test_every_run_ends_with_a_line_naming_its_folder_and_summary(tmp_path, capsys):
+    kw = dict(print_every=0, curriculum="static", switch_step=450)
+    summary = rc_td3.main(tiny(rc_td3, tmp_path, run_name="silent", **kw))
+    err = capsys.readouterr().err.splitlines()
+    ret = f"{summary['return_report_last']:.1f}"
+    assert err[-1] == (
+        f"finished 900 steps: {tmp_path / 'silent'} (summary.json: return {ret} at the report w_c "
+        f"over the last 50000 steps, switched at step 450)"
+    )
+    rc_td3.main(tiny(rc_td3, tmp_path, run_name="off", print_every=0))
+    assert capsys.readouterr().err.splitlines()[-1].endswith("over the last 50000 steps)")
+
+
 # ---------------------------------------------------------------------------- finished runs
 def test_resuming_a_finished_run_says_it_finished_and_at_which_step(tmp_path, capsys):
     first = rc_td3.main(tiny(rc_td3, tmp_path, run_name="done"))
