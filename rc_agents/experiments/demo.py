@@ -36,11 +36,13 @@ from tqdm import tqdm
 
 from rc_agents.experiments.figures import curve
 from rc_agents.experiments.grid import SweepArgs, check, commands
-from rc_agents.experiments.grouping import group_runs, load_runs
+from rc_agents.experiments.grouping import group_runs, load_runs, partitions
 from rc_agents.runlog import read_metrics
 
 ROOT = Path(__file__).resolve().parents[2]
 LABELS = {"off": "TD3 (full reward from the start)", "auto": "RC-TD3 (curriculum, auto switch)"}
+DESCRIPTIONS = {"TD3": "full reward from the start", "RC-TD3": "curriculum, auto switch"}
+"""what the committed runs' plain variant names mean, beside them in the legend."""
 
 
 @dataclass
@@ -110,8 +112,25 @@ def last_step(run_dir: Path) -> int:
 
 
 def print_table(dirs: dict[str, Path]) -> None:
-    """Per-term returns of the last window's episodes, baseline and RC side by side."""
+    """Per-term returns of the last window's episodes, baseline and RC side by side, opened by
+    where RC-TD3's curriculum stands (why it is below TD3 where it is still in phase 0)."""
     summaries = {m: json.loads((d / "summary.json").read_text()) for m, d in dirs.items()}
+    rc = read_metrics(dirs["auto"], "iteration")[-1]
+    config = json.loads((dirs["auto"] / "config.json").read_text())
+    threshold, patience = config["switch_threshold"], config["switch_patience"]
+    fit = "none yet (warm-up)" if rc["fit_loss"] is None else f"{rc['fit_loss']:.1f}"
+    switch = summaries["auto"].get("switch_step")
+    if switch is None:
+        print(
+            f"\nRC-TD3 is still in phase 0: it trains on r_b alone until its fit loss J stays "
+            f"below Γ = {threshold} for {patience} checks (J is {fit} now), which on DM Control "
+            f"takes a few hundred thousand steps. So at the report weight, which charges the "
+            f"action cost it has not been asked to save yet, it ends below TD3 here; its r_b "
+            f"shows what phase 0 learned, and the committed curves in the figure show what the "
+            f"full-budget runs do after the switch."
+        )
+    else:
+        print(f"\nRC-TD3 switched to the full reward at step {switch} (J below Γ = {threshold}).")
     rows = [
         ("return r at report w_c = 1", "return_report_last"),
         ("base return r_b", "return_base_last"),
@@ -122,24 +141,24 @@ def print_table(dirs: dict[str, Path]) -> None:
     print(f"  {'':<28}{'TD3':>10}{'RC-TD3':>10}")
     for label, key in rows:
         print(f"  {label:<28}{summaries['off'][key]:>10.1f}{summaries['auto'][key]:>10.1f}")
-    rc = read_metrics(dirs["auto"], "iteration")[-1]
-    threshold = json.loads((dirs["auto"] / "config.json").read_text())["switch_threshold"]
-    fit = "none yet (warm-up)" if rc["fit_loss"] is None else f"{rc['fit_loss']:.1f}"
-    print(f"  RC-TD3 is in phase {rc['phase']}; fit loss {fit}, switch threshold {threshold}")
 
 
 def committed_curves(results_dir: Path, env_id: str) -> list[tuple[str, object, int]]:
-    """``(label, Curve, seeds)`` of the committed RC-TD3 and TD3 runs of ``env_id`` at w_c = 1."""
+    """``(label, Curve, seeds)`` of the committed TD3 and RC-TD3 runs of ``env_id`` at w_c = 1,
+    one per variant (the auto switch, a ramp, ...), each labelled by the report's variant name."""
     if not results_dir.is_dir():
         return []
     runs = load_runs(results_dir)
     runs = [r for r in runs if r.settings.get("env_id") == env_id and r.algo == "rc_td3"]
     out = []
-    for group in group_runs(runs):
-        if group.w_c == 1.0 and (group.is_rc or group.is_baseline):
-            c = curve(group)
-            if c is not None:
-                out.append((LABELS[group.curriculum], c, len(group.runs)))
+    for labels in partitions(group_runs(runs)).values():
+        for group in labels.groups:
+            if group.w_c == 1.0 and (group.is_rc or group.is_baseline):
+                c = curve(group)
+                if c is not None:
+                    name = labels.variant(group)
+                    label = f"{name} ({DESCRIPTIONS[name]})" if name in DESCRIPTIONS else name
+                    out.append((label, c, len(group.runs)))
     return sorted(out, key=lambda item: item[0])
 
 
@@ -158,7 +177,7 @@ def plot(demo: DemoArgs, dirs: dict[str, Path], out: Path) -> None:
     ax_base.legend(fontsize=7)
     curves = committed_curves(Path(demo.results_dir), demo.committed_env)
     for i, (label, c, seeds) in enumerate(curves):
-        color = "C0" if label.startswith("TD3") else "C1"
+        color = "C0" if label.startswith("TD3") else f"C{1 + i}"
         ax_committed.plot(c.steps / 1000, c.median, color=color, label=f"{label}, seeds: {seeds}")
         ax_committed.fill_between(c.steps / 1000, c.q25, c.q75, color=color, alpha=0.2, lw=0)
         for s in c.switches:
