@@ -8,11 +8,12 @@
   and each seed's switch step as a dashed line;
 - ``terms_<algo>_<task>[__<settings>].png``: the mechanism behind the curves, a row per ``w_c``:
   the base return r_b and the constraint return r_c (before ``w_c``) of every seed of the baseline
-  and of RC, as running means over the summary window, each RC seed's switch step dashed;
+  and of RC, as running means over the summary window, each RC seed's switch step dashed (a
+  variant has the same colour in the curves, terms and switch figures, its seeds shades of it);
 - ``switch_<algo>_<task>[__<settings>].png``: the auto switch rule at work, a panel per ``w_c``: the
   fit loss J_{pi,Q} of every auto-switch seed per iteration, its threshold Gamma_CR and switch step;
 - ``robot.png``, ``highway.png``, ``pusht.png``: a task family's return, r_b, r_c and success
-  rate over ``w_c``, mean ± std;
+  rate over ``w_c``, mean ± std (a point per variant where the runs have one ``w_c``);
 - ``subsets_<algo>_<task>[__<settings>].png``: where runs never switch (trained on one base-reward
   subset throughout, ``TD3 on r_gpv``), the success rate and r_b over training of each subset
   beside the baseline on the full reward (the paper's "Mobile robot base reward" appendix).
@@ -29,6 +30,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from matplotlib.colors import to_rgb
 from matplotlib.figure import Figure
 
 from rc_agents.curriculum import RELATIVE_RULES
@@ -210,6 +212,29 @@ def _task_path(out_dir: Path, kind: str, algo: str, task: str, context: str) -> 
     return out_dir / f"{_slug(name)}.png"
 
 
+SEED_SHADES = (0.0, 0.45, -0.35, 0.7)
+"""how the seeds of a variant shade its colour: towards white (> 0) or black (< 0)."""
+
+
+def variant_colours(labels: Labels, env_id: str, context: str) -> dict[str, str]:
+    """One colour per variant of a task and settings, the same in its curves, terms and switch
+    figures: the variants in the report's order (baseline, auto, static; resets after)."""
+    members = [g for g in labels.groups if g.env_id == env_id and labels.context(g) == context]
+    names: list[str] = []
+    for g in sorted(members, key=lambda g: (variant_order(g), labels.variant(g))):
+        if labels.variant(g) not in names:
+            names.append(labels.variant(g))
+    return {name: f"C{i % 10}" for i, name in enumerate(names)}
+
+
+def seed_colour(colour: str, position: int) -> tuple[float, float, float]:
+    """The colour of a variant's ``position``-th seed: the variant's, shaded (``SEED_SHADES``)."""
+    mix = SEED_SHADES[position % len(SEED_SHADES)]
+    target = 1.0 if mix > 0 else 0.0
+    r, g, b = to_rgb(colour)
+    return tuple(c + (target - c) * abs(mix) for c in (r, g, b))  # type: ignore[return-value]
+
+
 def curve_figures(groups: list[Group], out_dir: Path) -> list[Path]:
     """Training curves per (algo, task, settings): panels per w_c, a line per variant."""
     paths = []
@@ -220,13 +245,14 @@ def curve_figures(groups: list[Group], out_dir: Path) -> list[Path]:
             continue
         fig, axes = _grid(len(w_cs))
         task = members[0].task
+        colours = variant_colours(labels, members[0].env_id, context)
         for ax, w in zip(axes, w_cs, strict=True):
             panel = sorted(
                 (g for g in members if g.w_c == w and curves[id(g)] is not None),
                 key=lambda g: (variant_order(g), labels.variant(g)),
             )
-            for i, g in enumerate(panel):
-                c, color = curves[id(g)], f"C{i % 10}"
+            for g in panel:
+                c, color = curves[id(g)], colours[labels.variant(g)]
                 assert c is not None
                 label = f"{labels.variant(g)} ({len(g.runs)})"
                 k = c.steps / 1000
@@ -287,17 +313,19 @@ def term_figures(groups: list[Group], out_dir: Path) -> list[Path]:
         cols = len(TERM_PANELS)
         fig, axes = _grid(cols * len(w_cs), width=4.6, cols=cols)
         task = members[0].task
+        colours = variant_colours(labels, members[0].env_id, context)
         for row, w in enumerate(w_cs):
             row_axes = axes[row * cols : (row + 1) * cols]
             runs = [
-                (g, run)
+                (g, position, run)
                 for g in sorted((g for g in members if g.w_c == w), key=variant_order)
-                for run in g.runs  # group_runs orders them by seed
+                for position, run in enumerate(g.runs)  # group_runs orders them by seed
             ]
-            for color, (g, run) in enumerate(runs):
+            for g, position, run in runs:
                 window = float(g.settings.get("summary_window", 50_000))
                 weight_sets = [g.spec[group_name] for _, group_name in TERM_PANELS]
-                c, switch = f"C{color % 10}", run.summary.get("switch_step")
+                c = seed_colour(colours[labels.variant(g)], position)
+                switch = run.summary.get("switch_step")
                 for ax, (steps, values) in zip(
                     row_axes, seed_curves(run, weight_sets, window), strict=True
                 ):
@@ -361,16 +389,18 @@ def switch_figures(groups: list[Group], out_dir: Path) -> list[Path]:
         w_cs = sorted({g.w_c for g in members})
         fig, axes = _grid(len(w_cs), width=4.6)
         task = members[0].task
+        colours = variant_colours(labels, members[0].env_id, context)
         for ax, w in zip(axes, w_cs, strict=True):
             panel = sorted(
                 (g for g in members if g.w_c == w),
                 key=lambda g: (variant_order(g), labels.variant(g)),
             )
-            runs = [(g, run) for g in panel for run in g.runs]
+            runs = [(g, position, run) for g in panel for position, run in enumerate(g.runs)]
             legend = "variant, seed\ndashed: switch step"
-            for color, (g, run) in enumerate(runs):
+            for g, position, run in runs:
                 steps, values = curves[id(run)]
-                c, label = f"C{color % 10}", f"{labels.variant(g)} s{run.seed}"
+                c = seed_colour(colours[labels.variant(g)], position)
+                label = f"{labels.variant(g)} s{run.seed}"
                 ax.plot(steps / 1000, values, color=c, lw=1.0, label=label)
                 t_steps, t_values = threshold_curve(run)
                 if t_steps.size:
@@ -421,19 +451,29 @@ def family_figures(groups: list[Group], out_dir: Path) -> list[Path]:
         lines = family_lines(groups, family)
         if not lines:
             continue
+        w_cs = sorted({g.w_c for members in lines.values() for g in members})
         fig, axes = _grid(len(FAMILY_METRICS), width=4.0, height=3.3, cols=4)
         for ax, (metric_title, metric, _) in zip(axes, FAMILY_METRICS, strict=True):
             for i, key in enumerate(sorted(lines)):
                 stats = [(g.w_c, g.stat(metric)) for g in sorted(lines[key], key=lambda g: g.w_c)]
                 points = [(w, s.mean, s.std) for w, s in stats if s is not None]
-                if points:
-                    w, mean, std = zip(*points, strict=True)
-                    ax.errorbar(
-                        w, mean, yerr=std, marker="o", ms=3, capsize=3, color=f"C{i % 10}",
-                        label=key[-1],
-                    )  # fmt: skip
+                if not points:
+                    continue
+                w, mean, std = zip(*points, strict=True)
+                n = "/".join(sorted({str(s.n) for _, s in stats if s is not None}))
+                # one training w_c: a point per variant beside the others, not a line over w_c
+                x = [i] if len(w_cs) == 1 else w
+                ax.errorbar(
+                    x, mean, yerr=std, marker="o", ms=4, capsize=3, color=f"C{i % 10}",
+                    ls="none" if len(w_cs) == 1 else "-", label=f"{key[-1]} (n={n})",
+                )  # fmt: skip
             ax.set_title(metric_title, fontsize=10)
-            ax.set_xlabel("training w_c", fontsize=8)
+            if len(w_cs) == 1:
+                ax.set_xticks(range(len(lines)), [""] * len(lines))
+                ax.set_xlabel(f"variant (training w_c = {w_cs[0]:g}; see the legend)", fontsize=8)
+                ax.set_xlim(-0.7, len(lines) - 0.3)
+            else:
+                ax.set_xlabel("training w_c", fontsize=8)
             ax.grid(alpha=0.3)
         axes[0].legend(fontsize=7)
         _suptitle(fig, f"{title}: last-window means, mean ± std over seeds")

@@ -785,3 +785,15 @@ def test_switch_table_says_why_a_run_never_switched(tmp_path):
     assert "Never switched:" in table
     assert "- `a2`: --switch-patience 20 needs 20 ... never fire" in table
     assert "- `a3`: " in table and "`a1`" not in table
+
+
+def test_a_variant_has_one_colour_in_every_figure_and_its_seeds_shades_of_it(tmp_path):
+    dmc_pair(tmp_path, "finger-spin", 1.0, base=[-80, -81], rc=[300, 320])
+    for seed in (1, 2):
+        write_run(tmp_path, f"ramp_{seed}", seed=seed, transition="ramp", ramp_steps=100_000,
+                  switched_at=40_000)  # fmt: skip
+    ((_, labels),) = grouping.partitions(grouping.group_runs(grouping.load_runs(tmp_path))).items()
+    colours = figures.variant_colours(labels, "rc_envs/finger-spin-v0", "")
+    assert colours == {"TD3": "C0", "RC-TD3": "C1", "RC-TD3, ramp 100k": "C2"}
+    shades = [figures.seed_colour("C1", k) for k in range(4)]
+    assert shades[0] == pytest.approx(figures.to_rgb("C1")) and len(set(shades)) == 4
