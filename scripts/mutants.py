@@ -188,6 +188,21 @@ MUTANTS = [
     Mutant("the checks a budget leaves counted one short", "rc_agents/config.py",
            "checks = max(iterations - warm, 0)", "checks = max(iterations - warm - 1, 0)",
            "tests/agents/test_switch_rules.py"),
+    Mutant("single-file TD3: target noise not in action half-range units", "standalone/rc_td3.py",
+           "+ noise * self.actor.action_scale", "+ noise",
+           "tests/agents/test_standalone.py"),
+    Mutant("single-file TD3: a target moves by a slightly other step", "standalone/rc_td3.py",
+           "p_target.lerp_(p, a.tau)", "p_target.lerp_(p, 0.99 * a.tau)",
+           "tests/agents/test_standalone.py"),
+    Mutant("single-file SAC: the critic loss weighs one twin twice", "standalone/rc_sac.py",
+           "F.mse_loss(self.qf1(obs, actions), y) + F", "2 * F.mse_loss(self.qf1(obs, actions), y) + F",
+           "tests/agents/test_standalone.py"),
+    Mutant("single-file SAC: the alpha loss's target entropy sign flipped", "standalone/rc_sac.py",
+           "(logp.detach() + self.target_entropy)", "(logp.detach() - self.target_entropy)",
+           "tests/agents/test_standalone.py"),
+    Mutant("single-file SAC: headroom without its floor at 0", "standalone/rc_sac.py",
+           "max(self.highest + self.v_high, 0.0)", "(self.highest + self.v_high)",
+           "tests/agents/test_standalone.py"),
 ]
 # fmt: on
 

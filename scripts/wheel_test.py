@@ -94,6 +94,7 @@ def main() -> None:
         for name in files:
             (src / name).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(ROOT / name, src / name)
+        print(f"copied the tree's {len(files)} files  ({time.perf_counter() - t0:.0f} s)")
         run(sys.executable, "-m", "build", "--outdir", dist, src)
         (wheel,), (sdist,) = dist.glob("*.whl"), dist.glob("*.tar.gz")
         version = wheel.name.split("-")[1]
@@ -111,6 +112,8 @@ def main() -> None:
             run(venv / "bin" / "python", "check_installed.py", "--installed", version, cwd=work),
             end="",
         )
+        t1 = time.perf_counter()
+    print(f"removed the temporary folder  ({time.perf_counter() - t1:.0f} s)")
     print(f"wheel test passed in {time.perf_counter() - t0:.0f} s")
 
 

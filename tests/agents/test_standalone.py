@@ -216,23 +216,10 @@ def test_one_sac_update_gives_the_librarys_numbers(weights, alpha_init):
 
 # ------------------------------------------------------------------ the curriculum
 
-FIT_LOSSES = [
-    None,
-    None,
-    -0.3,
-    0.4,
-    -0.2,
-    -0.6,
-    -0.9,
-    -1.1,
-    -1.0,
-    -1.3,
-    -1.2,
-    -1.4,
-    -1.5,
-    -1.45,
-    -1.6,
-]
+# The fit losses the checks are offered: a critic learning its values (J from 0.4 down to -1.6),
+# and one already past the bounds' lowest J = -V+ = -10 (where headroom asks for no margin).
+LEARNING = [None, None, -0.3, 0.4, -0.2, -0.6, -0.9, -1.1, -1.0, -1.3, -1.2, -1.4, -1.5, -1.6]
+PAST_THE_BOUND = [None, -12.0, -12.5, -13.0, -13.5, -14.0, -14.5, -15.0]
 PAPER = {"switch_rule": "paper", "switch_threshold": -1.0}
 
 
@@ -247,6 +234,7 @@ def library_curriculum(mode: str, gamma: float, patience: int, rule=None, **kw):
 
 
 @pytest.mark.parametrize("module", [standalone_td3, standalone_sac], ids=["td3", "sac"])
+@pytest.mark.parametrize("fit_losses", [LEARNING, PAST_THE_BOUND], ids=["learning", "past-bound"])
 @pytest.mark.parametrize(
     "mode, flags_, lib_kw",
     [
@@ -258,12 +246,14 @@ def library_curriculum(mode: str, gamma: float, patience: int, rule=None, **kw):
     ],
     ids=["paper", "headroom", "scale-free", "static", "off"],
 )
-def test_the_curriculum_switches_at_the_librarys_check_with_its_gamma(module, mode, flags_, lib_kw):
+def test_the_curriculum_switches_at_the_librarys_check_with_its_gamma(
+    module, fit_losses, mode, flags_, lib_kw
+):
     gamma = 0.9
     args = flags(module, curriculum=mode, switch_patience=3, switch_fraction=0.05, **flags_)
     module.resolve_defaults(args, None)
     ours, theirs = module.Curriculum(SPEC, args), library_curriculum(mode, gamma, 3, **lib_kw)
-    for step, fit_loss in enumerate(FIT_LOSSES, 1):
+    for step, fit_loss in enumerate(fit_losses, 1):
         assert ours.observe(1000 * step, fit_loss) == theirs.observe(1000 * step, fit_loss), step
         assert ours.threshold() == theirs.current_threshold, step
         assert (ours.phase, ours.below) == (theirs.phase, theirs.below), step
