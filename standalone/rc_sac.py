@@ -101,7 +101,7 @@ def resolve_defaults(args: argparse.Namespace, family: str | None) -> None:
 class TermReplayBuffer:
     """A ring buffer of (s, a, reward terms, terminated, s'); the terms are stored unweighted."""
 
-    def __init__(self, capacity: int, obs_dim: int, action_dim: int, n_terms: int, device):
+    def __init__(self, capacity: int, obs_dim: int, action_dim: int, n_terms: int, device: str):
         self.obs = np.zeros((capacity, obs_dim), np.float32)
         self.next_obs = np.zeros((capacity, obs_dim), np.float32)
         self.actions = np.zeros((capacity, action_dim), np.float32)
@@ -109,7 +109,14 @@ class TermReplayBuffer:
         self.terminated = np.zeros(capacity, np.float32)
         self.capacity, self.device, self.ptr, self.size = capacity, device, 0, 0
 
-    def add(self, obs, action, terms, terminated: bool, next_obs) -> None:
+    def add(
+        self,
+        obs: np.ndarray,
+        action: np.ndarray,
+        terms: np.ndarray,
+        terminated: bool,
+        next_obs: np.ndarray,
+    ) -> None:
         i = self.ptr
         self.obs[i], self.actions[i], self.terms[i] = np.ravel(obs), action, terms
         self.terminated[i], self.next_obs[i] = terminated, np.ravel(next_obs)
@@ -122,6 +129,7 @@ class TermReplayBuffer:
 
 
 def mlp(in_dim: int, hidden: list[int], out_dim: int) -> nn.Sequential:
+    """``Linear -> ReLU -> ... -> Linear``."""
     dims = [in_dim, *hidden]
     layers: list[nn.Module] = []
     for d_in, d_out in zip(dims[:-1], dims[1:], strict=True):
@@ -130,6 +138,8 @@ def mlp(in_dim: int, hidden: list[int], out_dim: int) -> nn.Sequential:
 
 
 class QNetwork(nn.Module):
+    """Q(s, a): an MLP on the observation and the action."""
+
     def __init__(self, obs_dim: int, action_dim: int, hidden: list[int]):
         super().__init__()
         self.net = mlp(obs_dim + action_dim, hidden, 1)
@@ -144,7 +154,9 @@ LOG_STD_MIN, LOG_STD_MAX = -5.0, 2.0  # cleanrl's bounds on the policy's log std
 class Actor(nn.Module):
     """Tanh-squashed Gaussian policy; one MLP gives the mean and the (bounded) log std."""
 
-    def __init__(self, obs_dim: int, action_dim: int, low, high, hidden: list[int]):
+    def __init__(
+        self, obs_dim: int, action_dim: int, low: np.ndarray, high: np.ndarray, hidden: list[int]
+    ):
         super().__init__()
         self.net = mlp(obs_dim, hidden, 2 * action_dim)
         low, high = torch.as_tensor(low), torch.as_tensor(high)
@@ -219,7 +231,14 @@ class Curriculum:
 class RCSAC:
     """The networks, the temperature, the optimizers and one gradient step."""
 
-    def __init__(self, obs_dim: int, action_dim: int, low, high, args: argparse.Namespace):
+    def __init__(
+        self,
+        obs_dim: int,
+        action_dim: int,
+        low: np.ndarray,
+        high: np.ndarray,
+        args: argparse.Namespace,
+    ):
         self.args, device = args, torch.device(args.device)
         self.actor = Actor(obs_dim, action_dim, low, high, args.hidden).to(device)
         self.qf1 = QNetwork(obs_dim, action_dim, args.hidden).to(device)
@@ -238,7 +257,9 @@ class RCSAC:
         obs_t = torch.as_tensor(obs, dtype=torch.float32, device=self.args.device).view(1, -1)
         return self.actor(obs_t)[0][0].cpu().numpy()
 
-    def update(self, data: dict[str, torch.Tensor], weights: torch.Tensor):
+    def update(
+        self, data: dict[str, torch.Tensor], weights: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """One gradient step on r_cr = terms @ weights; returns the critic loss, the fit loss
         J_{pi,Q} = -mean min_i Q_i(s, a~) and the entropy estimate -mean log pi(a~|s)."""
         a = self.args

@@ -109,7 +109,7 @@ def resolve_defaults(args: argparse.Namespace, family: str | None) -> None:
 class TermReplayBuffer:
     """A ring buffer of (s, a, reward terms, terminated, s'); the terms are stored unweighted."""
 
-    def __init__(self, capacity: int, obs_dim: int, action_dim: int, n_terms: int, device):
+    def __init__(self, capacity: int, obs_dim: int, action_dim: int, n_terms: int, device: str):
         self.obs = np.zeros((capacity, obs_dim), np.float32)
         self.next_obs = np.zeros((capacity, obs_dim), np.float32)
         self.actions = np.zeros((capacity, action_dim), np.float32)
@@ -117,7 +117,14 @@ class TermReplayBuffer:
         self.terminated = np.zeros(capacity, np.float32)
         self.capacity, self.device, self.ptr, self.size = capacity, device, 0, 0
 
-    def add(self, obs, action, terms, terminated: bool, next_obs) -> None:
+    def add(
+        self,
+        obs: np.ndarray,
+        action: np.ndarray,
+        terms: np.ndarray,
+        terminated: bool,
+        next_obs: np.ndarray,
+    ) -> None:
         i = self.ptr
         self.obs[i], self.actions[i], self.terms[i] = np.ravel(obs), action, terms
         self.terminated[i], self.next_obs[i] = terminated, np.ravel(next_obs)
@@ -130,6 +137,7 @@ class TermReplayBuffer:
 
 
 def mlp(in_dim: int, hidden: list[int], out_dim: int) -> nn.Sequential:
+    """``Linear -> ReLU -> ... -> Linear``."""
     dims = [in_dim, *hidden]
     layers: list[nn.Module] = []
     for d_in, d_out in zip(dims[:-1], dims[1:], strict=True):
@@ -138,6 +146,8 @@ def mlp(in_dim: int, hidden: list[int], out_dim: int) -> nn.Sequential:
 
 
 class QNetwork(nn.Module):
+    """Q(s, a): an MLP on the observation and the action."""
+
     def __init__(self, obs_dim: int, action_dim: int, hidden: list[int]):
         super().__init__()
         self.net = mlp(obs_dim + action_dim, hidden, 1)
@@ -149,7 +159,9 @@ class QNetwork(nn.Module):
 class Actor(nn.Module):
     """Deterministic policy: a tanh MLP rescaled to the action Box."""
 
-    def __init__(self, obs_dim: int, action_dim: int, low, high, hidden: list[int]):
+    def __init__(
+        self, obs_dim: int, action_dim: int, low: np.ndarray, high: np.ndarray, hidden: list[int]
+    ):
         super().__init__()
         self.net = mlp(obs_dim, hidden, action_dim)
         low, high = torch.as_tensor(low), torch.as_tensor(high)
@@ -216,7 +228,14 @@ class Curriculum:
 class RCTD3:
     """The networks, the optimizers and one gradient step."""
 
-    def __init__(self, obs_dim: int, action_dim: int, low, high, args: argparse.Namespace):
+    def __init__(
+        self,
+        obs_dim: int,
+        action_dim: int,
+        low: np.ndarray,
+        high: np.ndarray,
+        args: argparse.Namespace,
+    ):
         self.args, device = args, torch.device(args.device)
         self.low, self.high, self.half_range = low, high, (high.astype(np.float64) - low) / 2
         self.actor = Actor(obs_dim, action_dim, low, high, args.hidden).to(device)
@@ -236,7 +255,9 @@ class RCTD3:
         action = self.actor(obs_t)[0].cpu().numpy() + rng.normal(0.0, sigma * self.half_range)
         return np.clip(action, self.low, self.high).astype(np.float32)
 
-    def update(self, data: dict[str, torch.Tensor], weights: torch.Tensor):
+    def update(
+        self, data: dict[str, torch.Tensor], weights: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor | None]:
         """One gradient step on r_cr = terms @ weights; returns the critic loss and, on the
         delayed steps, the fit loss J_{pi,Q} = -mean Q1(s, pi(s)) (else None)."""
         a = self.args
