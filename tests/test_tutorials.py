@@ -36,7 +36,8 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 TUTORIALS = ROOT / "docs" / "tutorials"
 INDEX = TUTORIALS / "README.md"
-# Tutorials that train agents: seconds to a minute each on a busy 2-core machine (make test-slow).
+# Tutorials that train agents (make test-slow): a minute each on a busy 2-core machine, tutorial 02
+# several (its Pendulum trains RC-TD3 for 20k steps until the default rule fires).
 SLOW = {"02-your-own-reward.md", "03-training-and-reading-a-run.md", "04-sb3.md", "05-sweeps.md"}
 
 FENCE = re.compile(r"^```(\S*)(.*)$")
