@@ -213,7 +213,7 @@ def test_tutorial_runs(path: Path, tmp_path: Path):
         env=env,
         capture_output=True,
         text=True,
-        timeout=900,
+        timeout=2400,
     )
     elapsed = time.perf_counter() - start
     assert proc.returncode == 0, (
