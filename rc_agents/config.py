@@ -117,6 +117,10 @@ class TrainArgs:
     torch_threads: int = 1
     """torch intra-op threads (0: torch's default). One is fastest for 2x256 nets at batch 128 on
     small CPUs and avoids thread oversubscription next to the simulator."""
+    compile: bool = False
+    """compile the update with torch.compile (eager's maths and random numbers, equal up to
+    rounding; the first updates wait tens of seconds for the compiler). Off by default: slower
+    than eager on the project's 2-core CPU (docs/performance.md)."""
 
 
 class ConfigError(ValueError):

@@ -1,13 +1,17 @@
-"""Network pieces RC-TD3 and RC-SAC share: an MLP, the twin critics as one batched network, Adam
-and the Polyak update. Everything is ordinary autograd and public ``torch.optim``."""
+"""Network pieces RC-TD3 and RC-SAC share: an MLP, the twin critics as one batched network, Adam,
+the Polyak update and the compiled update of ``--compile``. Everything is ordinary autograd, public
+``torch.optim`` and public ``torch.compile``."""
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
+from typing import TypeVar
 
 import torch
 from torch import nn
+
+F = TypeVar("F", bound=Callable)
 
 
 def mlp(in_dim: int, hidden: Sequence[int], out_dim: int) -> nn.Sequential:
@@ -76,6 +80,16 @@ def adam(params: Iterable[nn.Parameter], lr: float) -> torch.optim.Adam:
         return torch.optim.Adam(params, lr=lr, foreach=True)
 
 
+def reset_optimizer(opt: torch.optim.Optimizer) -> None:
+    """Adam's moments and step counts back to zero, in place: the state a fresh ``torch.optim.Adam``
+    of the same parameters starts from, so the next step is a first step (bit for bit), while a
+    compiled update keeps the optimizer it was compiled against."""
+    for state in opt.state.values():
+        for value in state.values():
+            if isinstance(value, torch.Tensor):
+                value.zero_()
+
+
 def load_optimizer(opt: torch.optim.Optimizer, state: dict) -> None:
     """``opt.load_state_dict(state)`` that keeps ``opt``'s own ``fused`` / ``foreach`` choice:
     torch restores the saved groups' options, so a checkpoint written where fused Adam ran would
@@ -91,3 +105,18 @@ def polyak(target: nn.Module, source: nn.Module, tau: float) -> None:
     """``target <- (1 - tau) target + tau source``, parameter by parameter."""
     for t, s in zip(target.parameters(), source.parameters(), strict=True):
         t.lerp_(s, tau)
+
+
+def compiled(fn: F, enabled: bool) -> F:
+    """``fn`` compiled by ``torch.compile`` when ``enabled`` (``--compile``), else ``fn`` itself.
+
+    Shapes are static (``dynamic=False``: every batch has ``batch_size`` rows) and random numbers
+    come from torch's generator as in eager mode (inductor's ``fallback_random``), so a compiled
+    update draws eager's noise, matches it up to rounding and resumes exactly from a checkpoint's
+    generator state. Dynamo splits ``fn`` where it cannot trace (``zero_grad``, ``backward``,
+    ``requires_grad_``, the fused Adam kernel, which runs as in eager mode) and compiles the
+    pieces between; the backward pass of each compiled loss is compiled with it.
+    """
+    if not enabled:
+        return fn
+    return torch.compile(fn, dynamic=False, options={"fallback_random": True})

@@ -10,7 +10,8 @@ iteration's actor updates, then runs as many gradient steps on ``r_cr = terms @ 
 The temperature starts at alpha_init = 1.0, is tuned towards the target entropy -dim(A) and is
 clipped below at alpha_min = 1e-4 (Sec. III-A). The paper's objectives are maximised
 (``min_i Q_i - alpha log pi``); the losses here are their negatives, so the fit loss and the
-thresholds Gamma are negative where the critic's values are positive.
+thresholds Gamma are negative where the critic's values are positive. ``--compile`` runs the update
+through ``torch.compile`` (docs/performance.md).
 
 Per-family defaults (when the flag is not given): gamma 0.99; switch threshold -50 on "dmc", -20 on
 "robot". The env, buffer, curriculum, logs and checkpoints live in ``rc_agents.session``.
@@ -29,7 +30,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from rc_agents.config import ConfigError, TrainArgs, cli
-from rc_agents.nets import TwinCritic, adam, load_optimizer, mlp, polyak
+from rc_agents.nets import TwinCritic, adam, compiled, load_optimizer, mlp, polyak, reset_optimizer
 from rc_agents.session import Session
 
 
@@ -144,6 +145,7 @@ class RCSAC:
         self._make_optimizers()
         self._last_fit: float | None = None
         self._reset_stats()
+        self._gradient_step = compiled(self.gradient_step, args.compile)
 
     def _make_optimizers(self) -> None:
         lr = self.args.learning_rate
@@ -185,7 +187,17 @@ class RCSAC:
         return (terms @ weights)[:, None], self._entropy_head
 
     def update(self, batch: dict[str, torch.Tensor], weights: torch.Tensor) -> None:
-        """One gradient step on r_cr = terms @ weights (Eq. 2: r_b in phase 0, r in phase 1)."""
+        """One gradient step on r_cr = terms @ weights (Eq. 2: r_b in phase 0, r in phase 1): the
+        critic's, the actor's, alpha's and the target's (``gradient_step``, compiled under
+        ``--compile``)."""
+        self.updates += 1
+        self._n += 1
+        self._gradient_step(batch, weights)
+
+    def gradient_step(self, batch: dict[str, torch.Tensor], weights: torch.Tensor) -> None:
+        """The losses and optimizer steps of one update. Under ``--compile`` this is the function
+        ``torch.compile`` compiles: the weights are a tensor, so a switch or a ramp changes values
+        and not the graph."""
         a = self.args
         obs, actions = batch["obs"], batch["actions"]
         alpha = self.log_alpha.detach().exp()
@@ -220,8 +232,6 @@ class RCSAC:
                 self.log_alpha.clamp_(min=self.log_alpha_min)
         polyak(self.critic_target, self.critic, a.tau)
 
-        self.updates += 1
-        self._n += 1
         fit = -q_pi.detach().mean()  # J_{pi,Q}: the actor loss without its entropy term
         entropy = -logp.detach().mean()
         self._sums += torch.stack([fit, critic_loss.detach(), actor_loss.detach(), entropy])
@@ -271,7 +281,8 @@ class RCSAC:
         return self._last_fit
 
     def reset_parameters(self) -> None:
-        """Fresh networks, target, temperature and optimizers (the paper's weight-reset ablation)."""
+        """Fresh networks, target, temperature and optimizer states (the paper's weight-reset
+        ablation), all in place: a compiled update keeps its graphs."""
         for layer in self.actor.net:
             if isinstance(layer, nn.Linear):
                 layer.reset_parameters()
@@ -279,7 +290,8 @@ class RCSAC:
         self.critic_target.load_state_dict(self.critic.state_dict())
         with torch.no_grad():
             self.log_alpha.fill_(math.log(self.args.alpha_init))
-        self._make_optimizers()
+        for opt in (self.actor_opt, self.critic_opt, self.alpha_opt):
+            reset_optimizer(opt)
 
     def state_dict(self) -> dict:
         return {

@@ -13,6 +13,7 @@ Two readings of the paper made explicit: its actor objective ``J_pi = Q1(s, pi(s
 so the loss minimised here (and the fit loss the switch checks) is ``-Q1``, which is why the
 thresholds Gamma are negative; and both target networks move on the delayed steps only, as in TD3
 (Fujimoto et al.) and CleanRL, where Algorithm 1 read literally moves the critic targets every step.
+``--compile`` runs the update through ``torch.compile`` (docs/performance.md).
 
 Per-family defaults (when the flag is not given): gamma 0.999 on "dmc", 0.99 otherwise; switch
 threshold -50 on "dmc", -6 on "robot"; exploration noise annealed 0.9 -> 0.1 over T/2 on "robot".
@@ -30,7 +31,7 @@ import torch
 from torch import nn
 
 from rc_agents.config import ConfigError, TrainArgs, cli
-from rc_agents.nets import TwinCritic, adam, load_optimizer, mlp, polyak
+from rc_agents.nets import TwinCritic, adam, compiled, load_optimizer, mlp, polyak, reset_optimizer
 from rc_agents.session import Session
 
 
@@ -134,6 +135,7 @@ class RCTD3:
         self._make_optimizers()
         self._last_fit: float | None = None
         self._reset_stats()
+        self._gradient_step = compiled(self.gradient_step, args.compile)
 
     def _make_optimizers(self) -> None:
         self.actor_opt = adam(self.actor.parameters(), self.args.learning_rate)
@@ -168,7 +170,22 @@ class RCTD3:
         return (terms @ weights)[:, None], self._one
 
     def update(self, batch: dict[str, torch.Tensor], weights: torch.Tensor) -> None:
-        """One gradient step on r_cr = terms @ weights (Eq. 2: r_b in phase 0, r in phase 1)."""
+        """One gradient step on r_cr = terms @ weights (Eq. 2: r_b in phase 0, r in phase 1): the
+        critic's, and on every ``policy_delay``-th the actor's and the targets' (``gradient_step``,
+        compiled under ``--compile``)."""
+        self.updates += 1
+        actor_step = self.updates % self.args.policy_delay == 0
+        self._gradient_step(batch, weights, actor_step)
+        self._critic_n += 1
+        self._fit_n += int(actor_step)
+
+    def gradient_step(
+        self, batch: dict[str, torch.Tensor], weights: torch.Tensor, actor_step: bool
+    ) -> None:
+        """The losses and optimizer steps of one update, the actor's and the targets' when
+        ``actor_step``. Under ``--compile`` this is the function ``torch.compile`` compiles: the
+        weights are a tensor, so a switch or a ramp changes values and not the graph, and
+        ``actor_step`` selects one of two graphs."""
         a = self.args
         obs, actions, next_obs = batch["obs"], batch["actions"], batch["next_obs"]
         rewards, v = self.head_rewards(batch["terms"], weights)
@@ -182,12 +199,10 @@ class RCTD3:
         critic_loss.backward()
         self.critic_opt.step()
         self._critic_sum += critic_loss.detach()
-        self._critic_n += 1
-        self.updates += 1
 
         # Actor, every policy_delay critic steps: J_pi = -mean Q1(s, pi(s)) (Eq. 4), the value of
         # r_cr at the current weights; the critic is a constant here, so no critic gradients.
-        if self.updates % a.policy_delay == 0:
+        if actor_step:
             self.critic.requires_grad_(False)
             pi = self.actor(obs)
             q1_pi = self.critic(torch.cat([obs, pi], 1), member=0)[0] @ v  # (batch,)
@@ -200,7 +215,6 @@ class RCTD3:
             polyak(self.actor_target, self.actor, a.tau)
             self._fit_sum -= q1_pi.detach().mean()  # the curriculum's fit loss J_{pi,Q}
             self._actor_sum += actor_loss.detach()  # what the actor step minimised
-            self._fit_n += 1
 
     @torch.no_grad()
     def td_target(
@@ -249,14 +263,16 @@ class RCTD3:
         return self._last_fit
 
     def reset_parameters(self) -> None:
-        """Fresh networks, targets and optimizers (the paper's weight-reset ablation)."""
+        """Fresh networks, targets and optimizer states (the paper's weight-reset ablation), all
+        in place: a compiled update keeps its graphs."""
         for layer in self.actor.net:
             if isinstance(layer, nn.Linear):
                 layer.reset_parameters()
         self.critic.reset_parameters()
         self.actor_target.load_state_dict(self.actor.state_dict())
         self.critic_target.load_state_dict(self.critic.state_dict())
-        self._make_optimizers()
+        for opt in (self.actor_opt, self.critic_opt):
+            reset_optimizer(opt)
 
     def state_dict(self) -> dict:
         return {

@@ -25,7 +25,7 @@ from rc_agents.experiments import scores
 from rc_agents.runlog import read_metrics, window_summary
 
 IGNORED_KEYS = frozenset(
-    {"seed", "run_name", "runs_dir", "resume", "progress", "torch_threads", "device"}
+    {"seed", "run_name", "runs_dir", "resume", "progress", "torch_threads", "device", "compile"}
     | {"eval_every", "eval_episodes", "checkpoint_every", "code_version"}
     | {"print_every", "metrics_format", "platform", "resumed_on", "notes"}
 )

@@ -158,7 +158,15 @@ def test_grouping_keeps_static_switch_steps_budgets_and_env_kwargs_apart(tmp_pat
 
 def test_grouping_ignores_per_run_flags_and_pairs_baselines_with_rc(tmp_path):
     write_run(tmp_path, "a", seed=1, torch_threads=2, eval_every=5, run_name="x")
-    write_run(tmp_path, "b", seed=2, device="cuda", checkpoint_every=0, code_version="0.1.0+gab")
+    write_run(
+        tmp_path,
+        "b",
+        seed=2,
+        device="cuda",
+        compile=True,
+        checkpoint_every=0,
+        code_version="0.1.0+gab",
+    )
     write_run(tmp_path, "c", seed=1, curriculum="off", switch_threshold=None, switch_patience=3)
     write_run(tmp_path, "d", seed=3, w_c=None)  # null w_c: the spec's (1.0)
     groups = grouping.group_runs(grouping.load_runs(tmp_path))
