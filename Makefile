@@ -35,7 +35,13 @@ test: venv
 test-slow: venv
 	$(PY) -m pytest -q -m slow --benchmark-disable
 
-bench: venv
+# The benchmarks, with the bench extra (SBX and JAX for tests/benchmarks/test_sbx_speed.py; the fast
+# gate never installs it). Run them on idle cores.
+$(VENV)/.bench-installed: $(VENV)/.installed
+	$(PIP) install -q -e ".[bench]"
+	touch $@
+
+bench: $(VENV)/.bench-installed
 	$(PY) -m pytest -q -m benchmark tests/benchmarks --benchmark-columns=mean,stddev,ops,rounds
 
 # `python -m build` (sdist + wheel) in a temporary copy of the tree, the wheel's files checked, the
