@@ -11,7 +11,7 @@ from typing import TypeVar
 import torch
 from torch import nn
 
-F = TypeVar("F", bound=Callable)
+Fn = TypeVar("Fn", bound=Callable)
 
 
 def mlp(in_dim: int, hidden: Sequence[int], out_dim: int) -> nn.Sequential:
@@ -107,7 +107,7 @@ def polyak(target: nn.Module, source: nn.Module, tau: float) -> None:
         t.lerp_(s, tau)
 
 
-def compiled(fn: F, enabled: bool) -> F:
+def compiled(fn: Fn, enabled: bool) -> Fn:
     """``fn`` compiled by ``torch.compile`` when ``enabled`` (``--compile``), else ``fn`` itself.
 
     Shapes are static (``dynamic=False``: every batch has ``batch_size`` rows) and random numbers
