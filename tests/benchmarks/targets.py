@@ -1,8 +1,11 @@
-"""The speed targets' guard: a target whose measurements did not run fails, it does not skip."""
+"""The speed targets' guard (a target whose measurements did not run fails, it does not skip) and
+the record of a benchmark's results under .benchmarks/."""
 
 from __future__ import annotations
 
+import json
 from collections.abc import Iterable, Mapping
+from pathlib import Path
 
 import pytest
 
@@ -25,3 +28,14 @@ def require(measured: Mapping, keys: Iterable, how: str) -> None:
 def timed(benchmark) -> bool:
     """Whether ``benchmark`` recorded timings (not under ``--benchmark-disable``)."""
     return benchmark.stats is not None
+
+
+def record(name: str, threads: int, algo: str, row: dict) -> None:
+    """Add ``row`` as ``algo``'s entry to ``.benchmarks/<name>.json`` (with the thread count) and
+    print it."""
+    out = Path(".benchmarks") / f"{name}.json"
+    out.parent.mkdir(exist_ok=True)
+    table = json.loads(out.read_text()) if out.exists() else {}
+    table.update({"threads": threads, algo: row})
+    out.write_text(json.dumps(table, indent=2))
+    print(json.dumps({algo: row}, indent=2))

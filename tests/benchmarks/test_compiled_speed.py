@@ -37,7 +37,7 @@ import pytest
 import torch
 
 from rc_agents import rc_sac, rc_td3
-from tests.benchmarks.targets import require, timed
+from tests.benchmarks.targets import record, require, timed
 from tests.benchmarks.threads import THREADS, bench_threads  # noqa: F401  (autouse)
 
 pytestmark = pytest.mark.benchmark
@@ -169,12 +169,7 @@ def test_compiled_update_speed(benchmark, algo):
         "load_average": round(os.getloadavg()[0], 2),
     }
     benchmark.extra_info.update(row)
-    out = Path(".benchmarks") / "compiled_update.json"
-    out.parent.mkdir(exist_ok=True)
-    table = json.loads(out.read_text()) if out.exists() else {}
-    table.update({"threads": THREADS, algo: row})
-    out.write_text(json.dumps(table, indent=2))
-    print(json.dumps({algo: row}, indent=2))
+    record("compiled_update", THREADS, algo, row)
 
 
 CATEGORIES = {

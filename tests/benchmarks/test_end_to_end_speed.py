@@ -20,7 +20,6 @@ run. Results: ``.benchmarks/end_to_end_ratios.json`` and the benchmark's ``extra
 
 from __future__ import annotations
 
-import json
 import statistics
 import tempfile
 import time
@@ -33,7 +32,7 @@ import pytest
 import rc_envs  # noqa: F401  (registers the IDs)
 from rc_agents import rc_sac, rc_td3
 from rc_agents.runlog import read_metrics
-from tests.benchmarks.targets import timed
+from tests.benchmarks.targets import record, timed
 from tests.benchmarks.threads import THREADS, bench_threads  # noqa: F401  (autouse)
 
 pytestmark = pytest.mark.benchmark
@@ -135,12 +134,7 @@ def test_end_to_end_speed(benchmark, algo):
         "env_steps_per_s": {"rc": round(STEPS / min(rc_s), 1), "sb3": round(STEPS / min(sb3_s), 1)},
     }
     benchmark.extra_info.update(row)
-    out = Path(".benchmarks") / "end_to_end_ratios.json"
-    out.parent.mkdir(exist_ok=True)
-    table = json.loads(out.read_text()) if out.exists() else {}
-    table.update({"threads": THREADS, algo: row})
-    out.write_text(json.dumps(table, indent=2))
-    print(json.dumps({algo: row}, indent=2))
+    record("end_to_end_ratios", THREADS, algo, row)
     assert row["median_ratio"] >= TARGETS[algo], (algo, row)
 
 

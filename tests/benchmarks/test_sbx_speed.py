@@ -41,6 +41,7 @@ from pathlib import Path
 
 import pytest
 
+from tests.benchmarks.targets import record
 from tests.benchmarks.test_end_to_end_speed import paired_ratios
 from tests.benchmarks.threads import THREADS
 
@@ -175,12 +176,7 @@ def test_sbx_end_to_end_speed(algo):
                 "median": round(median, 3),
             }
     row["env_steps"], row["updates"] = STEPS, UPDATES
-    out = Path(".benchmarks") / "sbx_ratios.json"
-    out.parent.mkdir(exist_ok=True)
-    table = json.loads(out.read_text()) if out.exists() else {}
-    table.update({"threads": THREADS, algo: row})
-    out.write_text(json.dumps(table, indent=2))
-    print(json.dumps({algo: row}, indent=2))
+    record("sbx_ratios", THREADS, algo, row)
     if SMALL:
         return  # the shrunk configuration proves the benchmark runs; its times mean nothing
     for other, target in TARGETS.items():
