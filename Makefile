@@ -26,13 +26,14 @@ demo: venv
 	$(PY) -m rc_agents.experiments.demo
 
 # pytest exits 5 when it collects nothing: an empty selection must not pass. The fast suite runs on
-# TEST_WORKERS processes (pytest-xdist; `auto`: one a core, `0`: in this process).
+# TEST_WORKERS processes (pytest-xdist; `auto`: one a core, `0`: in this process). The docs extra
+# too: tests/test_docs.py reads the API pages' names with griffe.
 TEST_WORKERS ?= auto
-test: venv
+test: $(VENV)/.docs-installed
 	$(PY) -m pytest -q -n $(TEST_WORKERS) -m "not slow and not benchmark" --benchmark-disable; \
 	  rc=$$?; if [ $$rc -eq 5 ]; then echo "no tests collected" >&2; exit 1; fi; exit $$rc
 
-test-slow: venv
+test-slow: $(VENV)/.docs-installed
 	$(PY) -m pytest -q -m slow --benchmark-disable
 
 # The benchmarks, with the bench extra (SBX and JAX for tests/benchmarks/test_sbx_speed.py; the fast
