@@ -14,7 +14,14 @@ from typing import Any
 
 import numpy as np
 
-from rc_agents.experiments.grouping import ALGO_NAMES, MISSING, Comparison, Group, comparisons
+from rc_agents.experiments.grouping import (
+    ALGO_NAMES,
+    MISSING,
+    Comparison,
+    Group,
+    comparisons,
+    family_name,
+)
 from rc_agents.experiments.tables import markdown_table, num
 
 
@@ -101,7 +108,7 @@ def aggregate_table(groups: list[Group], reps: int, seed: int) -> str | None:
     """rliable's IQM and probability of improvement over tasks per algo, family and w_c."""
     sets: dict[tuple, list[Comparison]] = defaultdict(list)
     for c in comparisons(groups):
-        sets[(c.algo, str(c.family), c.context, c.rc_label, c.w_c)].append(c)
+        sets[(c.algo, family_name(c.family), c.context, c.rc_label, c.w_c)].append(c)
     rows = []
     for (algo, family, context, rc_label, w_c), comps in sorted(sets.items()):
         matrices = score_matrices(comps)

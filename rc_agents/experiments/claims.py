@@ -23,6 +23,7 @@ from rc_agents.experiments.grouping import (
     Run,
     Stat,
     base_return,
+    family_name,
     partitions,
     variant_order,
 )
@@ -111,7 +112,7 @@ def claims_table(groups: list[Group]) -> str | None:
             header = ["task", "w_c", "metric", "A", "A: mean ± std", "B", "B: mean ± std"]
             header += ["B − A [95 % CI]", "verdict"]
             sections.append(
-                f"### {rc_name}, {family or 'other'}\n\n" + markdown_table(header, rows)
+                f"### {rc_name}, {family_name(family)}\n\n" + markdown_table(header, rows)
             )
     if not sections:
         return None

@@ -42,6 +42,7 @@ from rc_agents.experiments.grouping import (
     Labels,
     Run,
     comparisons,
+    family_name,
     partitions,
     variant_order,
 )
@@ -142,17 +143,23 @@ def _grid(n: int, width: float = 4.2, height: float = 3.2, cols: int = 3) -> tup
 
 
 def scatter_figures(groups: list[Group], out_dir: Path) -> list[Path]:
-    """Fig. 1 a) per (algo, family) with 2+ tasks: RC against the baseline, a point per task."""
+    """Fig. 1 a) per (algo, family): RC against the baseline, a point per task, a panel per w_c
+    that 2+ tasks were run at (none such: no figure)."""
     sets: dict[tuple, list] = defaultdict(list)
     for c in comparisons(groups):
         if c.baseline is not None and c.rc is not None:
-            sets[(c.algo, str(c.family))].append(c)
+            sets[(c.algo, family_name(c.family))].append(c)
     paths = []
     for (algo, family), comps in sorted(sets.items()):
-        if len({c.task for c in comps}) < 2:
+        w_cs = [
+            w
+            for w in sorted({c.w_c for c in comps})
+            if len({c.task for c in comps if c.w_c == w}) >= 2
+        ]
+        if not w_cs:
             continue
+        comps = [c for c in comps if c.w_c in w_cs]
         normalised = all(g.normalised() is not None for c in comps for g in (c.baseline, c.rc))
-        w_cs = sorted({c.w_c for c in comps})
         fig, axes = _grid(len(w_cs), width=4.4, height=4.2)
         base_name, rc_name = ALGO_NAMES.get(algo, ("baseline", algo))
         what = "normalised return" if normalised else "return (raw: no normalisation defined)"

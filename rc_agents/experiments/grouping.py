@@ -339,6 +339,11 @@ def group_runs(runs: Iterable[Run]) -> list[Group]:
     return sorted(out, key=lambda g: (g.algo, str(g.family), g.env_id, _key(g.settings)))
 
 
+def family_name(family: str | None) -> str:
+    """How tables and figure names call a family: its name, ``other`` for envs without one."""
+    return family or "other"
+
+
 def show_value(value: Any) -> str:
     return value if isinstance(value, str) else json.dumps(value, sort_keys=True)
 
@@ -354,6 +359,8 @@ class Labels:
 
     ``context`` names the differing flags outside the curriculum (budget, env kwargs, ...),
     ``variant`` the curriculum: baseline, RC, static switch, reset, and differing switch rules.
+    A setting differs where two groups of one task (``env_id``) hold different values: tasks
+    trained with budgets or schedules of their own are not labelled by them.
     """
 
     groups: list[Group]
@@ -361,11 +368,16 @@ class Labels:
 
     def __post_init__(self) -> None:
         keys = sorted({k for g in self.groups for k in g.settings} - {"env_id", "w_c"})
+        tasks = defaultdict(list)
+        for g in self.groups:
+            tasks[g.env_id].append(g)
         self.varying = []
         for key in keys:
-            users = [g for g in self.groups if key not in UNUSED.get(g.curriculum, ())]
-            if len({_key(g.settings.get(key, MISSING)) for g in users}) > 1:
-                self.varying.append(key)
+            for groups in tasks.values():
+                users = [g for g in groups if key not in UNUSED.get(g.curriculum, ())]
+                if len({_key(g.settings.get(key, MISSING)) for g in users}) > 1:
+                    self.varying.append(key)
+                    break
 
     def _label(self, group: Group, keys: Iterable[str]) -> str:
         return ", ".join(

@@ -33,6 +33,7 @@ from rc_agents.experiments.grouping import (
     base_return,
     comparisons,
     constraint_return,
+    family_name,
     k_steps,
     partitions,
     show_value,
@@ -222,7 +223,7 @@ def switch_table(groups: list[Group]) -> str | None:
         ]
         why = "\nNever switched:\n\n" + "\n".join(unswitched) + "\n" if unswitched else ""
         sections.append(
-            f"### {rc_name}, {family or 'other'}: switch step [k steps]\n\n"
+            f"### {rc_name}, {family_name(family)}: switch step [k steps]\n\n"
             + markdown_table(header, rows)
             + why
         )

@@ -735,6 +735,46 @@ def test_transitions_rules_and_base_only_runs_get_their_own_groups_and_labels(tm
     ]
 
 
+def test_scatter_draws_a_panel_only_where_two_tasks_share_a_w_c(tmp_path):
+    """Two tasks at different w_c give no point to compare across tasks, so no scatter; a second
+    task at one of them gives a figure with that panel alone."""
+    dmc_pair(tmp_path, "finger-spin", 1.0, base=[-60, -50], rc=[200, 150])
+    dmc_pair(tmp_path, "walker-run", 0.5, base=[-30, -20], rc=[100, 90])
+    groups = grouping.group_runs(grouping.load_runs(tmp_path))
+    assert figures.scatter_figures(groups, tmp_path / "figures") == []
+    dmc_pair(tmp_path, "cheetah-run", 1.0, base=[-40, -45], rc=[10, 20])
+    groups = grouping.group_runs(grouping.load_runs(tmp_path))
+    (path,) = figures.scatter_figures(groups, tmp_path / "figures")
+    assert path.name == "scatter_rc_td3_dmc.png" and path.stat().st_size > 5000
+    one_panel = int.from_bytes(path.read_bytes()[16:20], "big")  # the PNG's width
+    dmc_pair(tmp_path, "cheetah-run", 0.5, base=[-40, -45], rc=[10, 20])
+    groups = grouping.group_runs(grouping.load_runs(tmp_path))
+    (path,) = figures.scatter_figures(groups, tmp_path / "figures")
+    assert int.from_bytes(path.read_bytes()[16:20], "big") > 1.5 * one_panel
+
+
+def test_settings_label_what_differs_within_a_task_not_between_tasks(tmp_path):
+    """Two tasks of one family, each with a budget and patience of its own: no label names them;
+    a budget that differs within one task still labels its runs."""
+    for seed in (1, 2):
+        for curriculum in ("auto", "off"):
+            write_run(tmp_path, f"a_{curriculum}_{seed}", env="finger-spin", seed=seed,
+                      curriculum=curriculum, total=200_000, switch_patience=5)  # fmt: skip
+            write_run(tmp_path, f"b_{curriculum}_{seed}", env="walker-run", seed=seed,
+                      curriculum=curriculum, total=300_000, switch_patience=20)  # fmt: skip
+    groups = grouping.group_runs(grouping.load_runs(tmp_path))
+    labels = grouping.partitions(groups)[("rc_td3", "dmc")]
+    assert labels.varying == ["curriculum"]
+    assert sorted(labels.row(g) for g in groups) == ["finger-spin"] * 2 + ["walker-run"] * 2
+    write_run(tmp_path, "a_auto_3", env="finger-spin", seed=3, total=400_000, switch_patience=5)
+    groups = grouping.group_runs(grouping.load_runs(tmp_path))
+    labels = grouping.partitions(groups)[("rc_td3", "dmc")]
+    assert labels.varying == ["curriculum", "total_timesteps"]
+    assert sorted(labels.context(g) for g in groups if g.env_id.endswith("finger-spin-v0")) == [
+        "total_timesteps=200000", "total_timesteps=200000", "total_timesteps=400000",
+    ]  # fmt: skip
+
+
 def test_runs_without_an_env_kwarg_take_the_envs_default_and_subsets_get_a_figure(tmp_path):
     """The robot's base_terms defaults to "gp": TD3 on r_gp given explicitly and the runs given
     nothing share one partition and figure; other subsets are variants beside them; the platform
