@@ -21,7 +21,7 @@ import torch
 
 import rc_envs.kwargs
 from rc_agents.curriculum import RELATIVE_RULES, RULES, TRANSITIONS, is_step_count
-from rc_agents.heads import CRITICS, HEAD_LOSSES
+from rc_agents.heads import CRITICS, DECOMPOSED, HEAD_LOSSES
 
 
 @dataclass
@@ -85,10 +85,11 @@ class TrainArgs:
     linearly from r_b's to r's, i.e. w_c rises from 0, over --ramp-steps env steps)."""
     ramp_steps: int | None = None
     """K: env steps of the ramp after the switch (default 100000; --transition ramp only)."""
-    critic: Literal["scalar", "decomposed"] = "scalar"
+    critic: Literal["scalar", "decomposed", "decomposed-separate"] = "scalar"
     """scalar (the paper: one value of r_cr) or decomposed (one value head per reward term, each
     trained on its own term from step 0; every use of a value takes w . Q at the curriculum's
-    current weights, so a switch does not invalidate the critic). See docs/agents.md."""
+    current weights, so a switch does not invalidate the critic); decomposed-separate: the same
+    heads, each on hidden layers of its own instead of shared ones. See docs/agents.md."""
     head_loss: Literal["sum", "range"] | None = None
     """how the decomposed critic's per-head squared errors add up: sum, or range (each weighed by
     (R_max / R_i)^2, R_i the span of term i's discounted return from its bounds; default sum)."""
@@ -242,8 +243,10 @@ def check_critic_flags(args: TrainArgs) -> None:
             raise ConfigError(
                 f"--head-loss must be one of {list(HEAD_LOSSES)}, got {args.head_loss!r}"
             )
-        if args.critic != "decomposed":
-            raise ConfigError("--head-loss is used only with --critic decomposed")
+        if args.critic not in DECOMPOSED:
+            raise ConfigError(
+                "--head-loss is used only with --critic decomposed or decomposed-separate"
+            )
 
 
 def check_switch_flags(args: TrainArgs) -> None:
@@ -295,7 +298,7 @@ def resolve_switch(args: TrainArgs, family: str | None, paper_threshold: float |
     critic without ``--head-loss`` takes ``DEFAULT_HEAD_LOSS``.
     """
     updates: dict[str, Any] = {}
-    if args.critic == "decomposed" and args.head_loss is None:
+    if args.critic in DECOMPOSED and args.head_loss is None:
         updates["head_loss"] = DEFAULT_HEAD_LOSS
     if args.transition == "ramp" and args.ramp_steps is None:
         updates["ramp_steps"] = DEFAULT_RAMP_STEPS

@@ -13,6 +13,13 @@ weighs head ``i`` by ``(R_max / R_i)^2``, ``R_i`` the span of term ``i``'s disco
 the spec's bounds allow (:meth:`rc_envs.RewardSpec.value_range`), so each head's error counts
 relative to its own scale and the widest head keeps weight 1. Where every term spans the same
 range (DM Control: task in [0, 1], action in [-1, 0]) the two are the same loss.
+
+``decomposed`` puts the heads on the twin critics' shared hidden layers (one wider last layer);
+``decomposed-separate`` gives each head hidden layers of its own. Then no head's errors shape
+another head's features, and in phase 0, where the weights of the constraint terms are 0, the
+actor, the twin choice and the base head's updates are those of a scalar critic of r_b: phase 0
+is the paper's, and the constraint heads learn beside it. It costs ``heads`` times the critic's
+arithmetic.
 """
 
 from __future__ import annotations
@@ -21,7 +28,9 @@ import numpy as np
 
 from rc_envs.spec import RewardSpec
 
-CRITICS = ("scalar", "decomposed")
+CRITICS = ("scalar", "decomposed", "decomposed-separate")
+DECOMPOSED = ("decomposed", "decomposed-separate")
+"""The critics with one value head per term: on shared hidden layers, or each on its own."""
 HEAD_LOSSES = ("sum", "range")
 
 

@@ -29,21 +29,32 @@ class TwinCritic(nn.Module):
 
     Layer ``l`` of member ``i`` computes ``h @ weight[l][i] + bias[l][i]``; all members run in one
     ``torch.baddbmm`` per layer, so TD3's and SAC's twin critics cost about the ops of one MLP.
-    Each member is initialised like a stack of ``nn.Linear`` layers. ``heads`` is the width of
-    the last layer: 1 for a scalar critic, one value per reward term for a decomposed one.
+    Each member is initialised like a stack of ``nn.Linear`` layers. ``heads`` is the number of
+    values a member gives: 1 for a scalar critic, one per reward term for a decomposed one. By
+    default the heads share the member's hidden layers (one wider last layer); ``separate=True``
+    gives every head hidden layers of its own (``n * heads`` one-output MLPs, still batched), so
+    no head's errors shape another head's features, at ``heads`` times the critic's arithmetic.
     """
 
-    def __init__(self, in_dim: int, hidden: Sequence[int] = (256, 256), n: int = 2, heads: int = 1):
+    def __init__(
+        self,
+        in_dim: int,
+        hidden: Sequence[int] = (256, 256),
+        n: int = 2,
+        heads: int = 1,
+        separate: bool = False,
+    ):
         super().__init__()
         if heads < 1:
             raise ValueError(f"a critic needs at least one value head, got {heads}")
-        dims = [in_dim, *hidden, heads]
-        self.n = n
+        self.n, self.heads, self.separate = n, heads, separate
+        stacks, out = (n * heads, 1) if separate else (n, heads)
+        dims = [in_dim, *hidden, out]
         self.weights = nn.ParameterList(
-            nn.Parameter(torch.empty(n, d_in, d_out))
+            nn.Parameter(torch.empty(stacks, d_in, d_out))
             for d_in, d_out in zip(dims[:-1], dims[1:], strict=True)
         )
-        self.biases = nn.ParameterList(nn.Parameter(torch.empty(n, 1, d)) for d in dims[1:])
+        self.biases = nn.ParameterList(nn.Parameter(torch.empty(stacks, 1, d)) for d in dims[1:])
         self.reset_parameters()
 
     def reset_parameters(self) -> None:
@@ -58,14 +69,19 @@ class TwinCritic(nn.Module):
         """``Q_i(x)`` of every member, shape ``(n, batch, heads)``, for ``x`` of shape
         ``(batch, in)``; ``member=i`` evaluates member ``i`` alone (shape ``(1, batch, heads)``)."""
         n = self.n if member is None else 1
-        h = x.expand(n, *x.shape).contiguous()  # bmm of a stride-0 batch is slower in backward
+        per_member = self.heads if self.separate else 1  # stacks of one member, in member order
+        first = 0 if member is None else member * per_member
+        stacks = n * per_member
+        h = x.expand(stacks, *x.shape).contiguous()  # bmm of a stride-0 batch is slower in backward
         last = len(self.weights) - 1
         for i, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
             if member is not None:
-                w, b = w[member : member + 1], b[member : member + 1]
+                w, b = w[first : first + stacks], b[first : first + stacks]
             h = torch.baddbmm(b, h, w)
             if i < last:
                 h = torch.relu_(h)  # in place: baddbmm's backward does not need its output
+        if self.separate:  # (n * heads, batch, 1) -> (n, batch, heads)
+            h = h.view(n, self.heads, -1).transpose(1, 2)
         return h
 
 

@@ -110,7 +110,8 @@ class RCSAC:
     learns term i, weighed by ``head_loss_weights[i]`` in the critic loss; ``rc_agents.heads``)
     with one more head, of weight 1, for the entropy bonus. The bonus ``-alpha log pi`` belongs to
     no term: in a head of its own every term head's target stays free of the curriculum's weights,
-    and ``Q_terms @ w + Q_entropy`` is exactly the soft value of the weighting.
+    and ``Q_terms @ w + Q_entropy`` is exactly the soft value of the weighting. The heads share
+    hidden layers or, with ``args.critic == "decomposed-separate"``, each has its own.
     """
 
     def __init__(
@@ -138,7 +139,9 @@ class RCSAC:
         self._entropy_head = torch.zeros(heads, device=self.device)
         self._entropy_head[-1] = 1.0
         self.actor = Actor(obs_dim, action_dim, low, high, hidden).to(self.device)
-        self.critic = TwinCritic(obs_dim + action_dim, hidden, heads=heads).to(self.device)
+        separate = args.critic == "decomposed-separate"  # each head on hidden layers of its own
+        self.critic = TwinCritic(obs_dim + action_dim, hidden, heads=heads, separate=separate)
+        self.critic = self.critic.to(self.device)
         self.critic_target = copy.deepcopy(self.critic)
         self.log_alpha = nn.Parameter(torch.tensor(math.log(args.alpha_init), device=self.device))
         self.updates = 0

@@ -104,7 +104,8 @@ class RCTD3:
 
     ``head_loss_weights`` picks the critic: None, the scalar critic of the paper (one head that
     learns r_cr); one weight per reward term, the decomposed critic (head i learns term i, its
-    squared error weighed by ``head_loss_weights[i]``; ``rc_agents.heads``).
+    squared error weighed by ``head_loss_weights[i]``; ``rc_agents.heads``), its heads on shared
+    hidden layers or, with ``args.critic == "decomposed-separate"``, each on its own.
     """
 
     def __init__(
@@ -127,7 +128,9 @@ class RCTD3:
         self.head_loss_weights = torch.as_tensor(loss_weights, dtype=torch.float32).to(device)
         heads = len(self.head_loss_weights)
         self.actor = Actor(obs_dim, action_dim, low, high, hidden).to(self.device)
-        self.critic = TwinCritic(obs_dim + action_dim, hidden, heads=heads).to(self.device)
+        separate = args.critic == "decomposed-separate"  # each head on hidden layers of its own
+        self.critic = TwinCritic(obs_dim + action_dim, hidden, heads=heads, separate=separate)
+        self.critic = self.critic.to(self.device)
         self.actor_target = copy.deepcopy(self.actor)
         self.critic_target = copy.deepcopy(self.critic)
         self._one = torch.ones(1, device=self.device)

@@ -63,7 +63,7 @@ from rc_agents.envs import (
     reward_family,
 )
 from rc_agents.evaluation import evaluate
-from rc_agents.heads import head_loss_weights
+from rc_agents.heads import DECOMPOSED, head_loss_weights
 from rc_agents.provenance import platform_record, same_platform
 from rc_agents.runlog import METRICS_FORMAT, RunLogger, summarize, write_json
 from rc_envs import reward_spec_of
@@ -315,7 +315,7 @@ class Session:
                 f"{e} (env family {family!r}); or pass --switch-threshold for the paper rule"
             ) from None
         head_weights = None
-        if args.critic == "decomposed":
+        if args.critic in DECOMPOSED:
             try:
                 head_weights = head_loss_weights(reward_spec_of(env), args.gamma, args.head_loss)
             except ValueError as e:  # --head-loss range on terms without bounds

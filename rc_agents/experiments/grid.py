@@ -2,7 +2,7 @@
 turns a point into a command line (``command``).
 
 Each point gets the deterministic name
-``<algo>__<env>__<curriculum>[-ramp<K>]__<reset>__wc<w_c>[__<key>-<value>...][__critic-decomposed]__s<seed>``. A point
+``<algo>__<env>__<curriculum>[-ramp<K>]__<reset>__wc<w_c>[__<key>-<value>...][__critic-<critic>]__s<seed>``. A point
 whose run directory has a ``summary.json`` is skipped, one with only a ``checkpoint.pt`` is resumed
 (``plan``). ``run_point`` runs one point to its end with the command derived when it starts, so a
 retried or requeued point resumes too: the local pool of ``rc_agents.experiments.sweep`` and the
@@ -32,7 +32,7 @@ ALGOS = ("rc_td3", "rc_sac")
 CURRICULA = ("auto", "static", "off")
 RESETS = ("none", "weights", "buffer")
 TRANSITIONS = ("hard", "ramp")
-CRITICS = ("scalar", "decomposed")
+CRITICS = ("scalar", "decomposed", "decomposed-separate")
 # The package each non-local backend imports, and the extra that installs it.
 ENGINES = {"submitit": ("submitit", "slurm"), "ray": ("ray", "ray")}
 # Flags that only a backend reads: set for another backend they are an error.
@@ -67,7 +67,8 @@ class SweepArgs:
     transitions: list[str] = field(default_factory=lambda: ["hard"])
     """how phase 1 begins: hard and/or ramp (ignored for --curricula off)."""
     critics: list[str] = field(default_factory=lambda: ["scalar"])
-    """the agents' critic: scalar (the paper) and/or decomposed (one value head per term)."""
+    """the agents' critic: scalar (the paper), decomposed (one value head per term) and/or
+    decomposed-separate (the same heads, each on hidden layers of its own)."""
     ramp_steps: int = 100_000
     """K of every ramp point: env steps over which w_c rises after the switch."""
     env_kwargs: list[str] = field(default_factory=list)

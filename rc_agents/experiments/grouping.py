@@ -415,7 +415,11 @@ class Labels:
             out.append(f"ramp {_fraction(s.get('ramp_steps'), None)}")
         if s.get("critic", "scalar") != "scalar":
             loss = s.get("head_loss")
-            out.append(f"{s['critic']} critic" + (f", head loss {loss}" if loss != "sum" else ""))
+            out.append(
+                "decomposed critic"
+                + (", separate layers" if s["critic"] == "decomposed-separate" else "")
+                + (f", head loss {loss}" if loss != "sum" else "")
+            )
         return out
 
     def qualifier(self, group: Group) -> str:

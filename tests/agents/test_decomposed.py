@@ -11,6 +11,7 @@ import torch
 from rc_agents import rc_sac, rc_td3
 from rc_agents.config import ConfigError
 from rc_agents.heads import head_loss_weights, term_value_spans
+from rc_agents.nets import TwinCritic
 from rc_agents.runlog import read_metrics
 from rc_envs import RewardSpec
 from tests.agents.test_session import deterministic, tiny
@@ -104,14 +105,16 @@ def test_the_weighted_target_is_the_scalar_target_of_r_cr(algo):
     torch.testing.assert_close(y @ v, expected)
 
 
-def test_with_one_term_the_decomposed_td3_critic_gives_the_scalar_critics_numbers():
+@pytest.mark.parametrize("critic", ["decomposed", "decomposed-separate"])
+def test_with_one_term_the_decomposed_td3_critic_gives_the_scalar_critics_numbers(critic):
     batch = make_batch()
     batch["terms"] = batch["terms"][:, :1]
     one = torch.ones(1)
     agents = []
-    for heads in (None, np.ones(1)):
+    for kind, heads in (("scalar", None), (critic, np.ones(1))):
         torch.manual_seed(0)
-        agent = rc_td3.RCTD3(OBS, ACT, LOW, HIGH, rc_td3.Args(gamma=0.9), head_loss_weights=heads)
+        args = rc_td3.Args(gamma=0.9, critic=kind)
+        agent = rc_td3.RCTD3(OBS, ACT, LOW, HIGH, args, head_loss_weights=heads)
         for _ in range(6):
             agent.update(batch, one)
         agents.append(agent)
@@ -125,6 +128,57 @@ def test_with_one_term_the_decomposed_td3_critic_gives_the_scalar_critics_number
         ):
             assert torch.equal(a, b), f"{name}.{k}"
     assert scalar.end_iteration() == split.end_iteration()
+
+
+def test_separate_heads_have_hidden_layers_of_their_own():
+    torch.manual_seed(0)
+    critic = TwinCritic(OBS + ACT, (16, 16), heads=3, separate=True)
+    assert [w.shape[0] for w in critic.weights] == [6, 6, 6]  # twin j, head i: stack 3 j + i
+    x = torch.randn(8, OBS + ACT)
+    q = critic(x)
+    assert q.shape == (2, 8, 3)
+    for member in (0, 1):
+        torch.testing.assert_close(critic(x, member=member)[0], q[member])
+    for twin, head in ((0, 1), (1, 2)):  # a head's value moves only its own stack's parameters
+        critic.zero_grad()
+        critic(x)[twin, :, head].sum().backward()
+        for w in (*critic.weights, *critic.biases):
+            moved = [s for s in range(6) if w.grad[s].abs().sum() > 0]
+            assert moved == [3 * twin + head]
+
+
+def test_in_phase_0_separate_heads_train_the_base_head_as_a_scalar_critic_of_r_b():
+    """With the constraint weights at 0, RC-TD3's actor, twin choice and base head follow a
+    scalar critic of r_b started from the same parameters; the other heads learn beside it."""
+    torch.manual_seed(0)
+    args = rc_td3.Args(gamma=0.9, critic="decomposed-separate")
+    split = rc_td3.RCTD3(OBS, ACT, LOW, HIGH, args, head_loss_weights=np.ones(3))
+    scalar = rc_td3.RCTD3(OBS, ACT, LOW, HIGH, rc_td3.Args(gamma=0.9))
+    base_stacks = [0, 3]  # head 0 of twin 0 and of twin 1
+    scalar.actor.load_state_dict(split.actor.state_dict())
+    scalar.actor_target.load_state_dict(split.actor_target.state_dict())
+    for net in ("critic", "critic_target"):
+        base = {k: v[base_stacks] for k, v in getattr(split, net).state_dict().items()}
+        getattr(scalar, net).load_state_dict(base)
+    scalar._make_optimizers()
+    batch = make_batch()
+    constraint_start = split.critic.weights[-1][[1, 2, 4, 5]].detach().clone()
+    for agent in (split, scalar):
+        torch.manual_seed(1)  # the same target-policy noise
+        for _ in range(6):  # three actor steps at policy_delay 2
+            agent.update(batch, W_B)
+    for net in ("critic", "critic_target"):
+        ours, theirs = getattr(split, net).state_dict(), getattr(scalar, net).state_dict()
+        for k, v in theirs.items():
+            torch.testing.assert_close(ours[k][base_stacks], v, rtol=1e-5, atol=1e-6, msg=k)
+    for net in ("actor", "actor_target"):
+        for (k, a), b in zip(
+            getattr(split, net).state_dict().items(),
+            getattr(scalar, net).state_dict().values(),
+            strict=True,
+        ):
+            torch.testing.assert_close(a, b, rtol=1e-5, atol=1e-6, msg=k)
+    assert not torch.equal(split.critic.weights[-1][[1, 2, 4, 5]], constraint_start)
 
 
 @pytest.mark.parametrize("algo", ["td3", "sac"])
@@ -265,6 +319,23 @@ def test_a_decomposed_run_records_its_critic_and_resumes_exactly(algo, tmp_path,
     heads = len(config["reward_spec"]["terms"]) + (algo == "sac")  # SAC: + the entropy head
     assert heads >= 2
     assert state["agent"]["critic"]["weights.2"].shape[-1] == heads
+
+
+def test_a_separate_heads_run_records_its_critic_and_resumes_exactly(tmp_path, monkeypatch):
+    from tests.agents.test_session import crash_then_resume
+
+    kw = {"critic": "decomposed-separate", "checkpoint_every": 3}
+    rc_sac.main(tiny(rc_sac, tmp_path, run_name="full", **kw))
+    crash_then_resume(rc_sac, tmp_path, monkeypatch, "part", after_iteration=5, **kw)
+    assert deterministic(read_metrics(tmp_path / "part")) == deterministic(
+        read_metrics(tmp_path / "full")
+    )
+    config = json.loads((tmp_path / "part" / "config.json").read_text())
+    assert (config["critic"], config["head_loss"]) == ("decomposed-separate", "sum")
+    critic = torch.load(tmp_path / "part" / "checkpoint.pt", weights_only=True)["agent"]["critic"]
+    heads = len(config["reward_spec"]["terms"]) + 1  # + the entropy head
+    assert critic["weights.0"].shape[0] == 2 * heads  # a stack of hidden layers per twin and head
+    assert critic["weights.2"].shape[-1] == 1
 
 
 @pytest.mark.parametrize("reset", ["weights", "buffer"])

@@ -426,12 +426,15 @@ def test_a_decomposed_critic_is_its_own_row_and_old_runs_read_as_scalar(tmp_path
     write_run(
         tmp_path, "ranged", seed=1, switched_at=90_000, critic="decomposed", head_loss="range"
     )
+    write_run(tmp_path, "own", seed=1, switched_at=80_000, critic="decomposed-separate",
+              head_loss="sum")  # fmt: skip
     groups = grouping.group_runs(grouping.load_runs(tmp_path))
-    assert len(groups) == 3
+    assert len(groups) == 4
     table = tables.switch_table(groups)
     assert row_of(table, "finger-spin")[1] == "110 ± 14"
     assert row_of(table, "finger-spin (decomposed critic)")[1] == "160 ± 14"
     assert row_of(table, "finger-spin (decomposed critic, head loss range)")[1].startswith("90")
+    assert row_of(table, "finger-spin (decomposed critic, separate layers)")[1].startswith("80")
 
 
 def test_switch_table_counts_the_seeds_that_switched_only_at_their_deadline(tmp_path):

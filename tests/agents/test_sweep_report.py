@@ -63,15 +63,18 @@ def test_sweep_grids_transitions_and_names_the_ramp():
 def test_sweep_grids_critics_and_names_the_decomposed_one():
     args = grid.SweepArgs(
         envs=["rc_envs/finger-spin-v0"], seeds=[1], curricula=["auto"],
-        critics=["scalar", "decomposed"], total_timesteps=500_000,
+        critics=["scalar", "decomposed", "decomposed-separate"], total_timesteps=500_000,
     )  # fmt: skip
     cmds = dict(grid.commands(args))
+    name = "rc_td3__rc_envs_finger-spin-v0__auto__none__wc1__{}s1".format
     assert sorted(cmds) == [
-        "rc_td3__rc_envs_finger-spin-v0__auto__none__wc1__critic-decomposed__s1",
-        "rc_td3__rc_envs_finger-spin-v0__auto__none__wc1__s1",  # scalar: the names of before
+        name("critic-decomposed-separate__"),
+        name("critic-decomposed__"),
+        name(""),  # scalar: the names of before
     ]
-    split = cmds["rc_td3__rc_envs_finger-spin-v0__auto__none__wc1__critic-decomposed__s1"]
-    assert split[split.index("--critic") + 1] == "decomposed"
+    for critic in ("decomposed", "decomposed-separate"):
+        split = cmds[name(f"critic-{critic}__")]
+        assert split[split.index("--critic") + 1] == critic
     assert "--critic" not in cmds["rc_td3__rc_envs_finger-spin-v0__auto__none__wc1__s1"]
     with pytest.raises(SystemExit, match="critics"):
         grid.check(grid.SweepArgs(critics=["vector"]))

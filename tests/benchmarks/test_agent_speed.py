@@ -386,21 +386,20 @@ def test_reweight_cost(benchmark, algo):
     assert overhead <= 2.0, (algo, term_s, stored_best)
 
 
-def critic_pair(algo: str, obs_dim: int, act_dim: int):
-    """Two ``STEPS``-update rounds on the same data and weights: the scalar critic and the
-    decomposed critic (one head per term of ``SPEC``, the robot's five; SAC one more)."""
+def critic_pair(algo: str, obs_dim: int, act_dim: int, critic: str = "decomposed"):
+    """Two ``STEPS``-update rounds on the same data and weights: the scalar critic and
+    ``critic``, a decomposed one (one head per term of ``SPEC``, the robot's five; SAC one more)."""
     obs, act, terms, done = random_data(obs_dim, act_dim)
     curriculum = RewardCurriculum(SPEC, mode="off")
     rounds = {}
-    for name in ("scalar", "decomposed"):
+    for name in ("scalar", critic):
         torch.manual_seed(0)
         low, high = -np.ones(act_dim, np.float32), np.ones(act_dim, np.float32)
         module = rc_td3 if algo == "td3" else rc_sac
         agent_type = rc_td3.RCTD3 if algo == "td3" else rc_sac.RCSAC
-        heads = np.ones(SPEC.n_terms) if name == "decomposed" else None
-        agent = agent_type(
-            obs_dim, act_dim, low, high, module.Args(gamma=0.99), head_loss_weights=heads
-        )
+        heads = np.ones(SPEC.n_terms) if name != "scalar" else None
+        args = module.Args(gamma=0.99, critic=name)
+        agent = agent_type(obs_dim, act_dim, low, high, args, head_loss_weights=heads)
         buffer = TermReplayBuffer(FILL + 100, (obs_dim,), act_dim, SPEC.n_terms)
         for i in range(FILL):
             buffer.add(obs[i], act[i], terms[i], False, obs[i + 1], done[i])
@@ -413,7 +412,7 @@ def critic_pair(algo: str, obs_dim: int, act_dim: int):
             agent.end_iteration()
 
         rounds[name] = run
-    return rounds["decomposed"], rounds["scalar"]
+    return rounds[critic], rounds["scalar"]
 
 
 @pytest.mark.parametrize("obs_dim, act_dim", SHAPES, ids=lambda v: str(v))
@@ -432,6 +431,23 @@ def test_decomposed_critic_cost(benchmark, algo, obs_dim, act_dim):
     benchmark.extra_info.update({"overhead_pct": overhead})
     print(f"{algo} obs {obs_dim}: decomposed critic overhead {overhead:.2f} % of an update")
     assert overhead <= 5.0, (algo, obs_dim, split_s, scalar_best)
+
+
+@pytest.mark.parametrize("algo", ["td3", "sac"])
+def test_separate_heads_cost(benchmark, algo):
+    """What hidden layers per head cost (``--critic decomposed-separate``, the robot's five terms,
+    SAC six heads): measured and printed; it must stay below the cost of ``heads`` whole updates,
+    i.e. the batched stacks must be cheaper than one update per head."""
+    separate, scalar = critic_pair(algo, 17, 6, critic="decomposed-separate")
+    group = f"separate heads {algo} obs 17 act 6"
+    separate_s, scalar_best = interleaved(
+        benchmark, separate, scalar, group, ("decomposed-separate", "scalar")
+    )
+    heads = SPEC.n_terms + (algo == "sac")
+    ratio = separate_s / scalar_best
+    benchmark.extra_info.update({"ratio": ratio, "heads": heads})
+    print(f"{algo} obs 17: {heads} separate heads cost {ratio:.2f}x a scalar critic's update")
+    assert ratio < heads, (algo, separate_s, scalar_best)
 
 
 def test_speed_ratios():
