@@ -214,3 +214,11 @@ def test_run_point_leaves_a_point_that_another_process_runs(monkeypatch, tmp_pat
         fcntl.flock(held, fcntl.LOCK_EX)
         assert not grid.run_point(point, args, echo=echoed.append)
     assert echoed == [f"busy     {name}: another process runs it"]
+
+
+def test_the_sweeps_critics_and_transitions_are_the_agents():
+    """grid.py keeps its own copies (the sweep imports no env or agent code): they must not drift."""
+    from rc_agents import curriculum, heads
+
+    assert grid.CRITICS == heads.CRITICS
+    assert grid.TRANSITIONS == curriculum.TRANSITIONS
