@@ -107,6 +107,16 @@ class TrainArgs:
     """parent directory of run directories."""
     resume: str | None = None
     """continue the run in this directory exactly from its checkpoint.pt (no other flags)."""
+    keep_checkpoints: tuple[int, ...] = ()
+    """env steps (multiples of --steps-per-iter) at which to keep a copy of the checkpoint as
+    checkpoints/step-<STEP>.pt, to start --branch-from runs from (each copy holds the buffer)."""
+    branch_from: str | None = None
+    """start a new run from a kept checkpoint of another run (RUN/checkpoints/step-<K>.pt): the
+    trunk's networks, buffer, RNGs and log up to step K, then this run's own curriculum flags
+    (--curriculum, --switch-*, --reset-on-switch, --transition, --ramp-steps); every other flag
+    must be the trunk's. Refused unless the trunk was in phase 0 at K and this run's curriculum,
+    offered the trunk's fit losses, would not have switched by K: the branch is then the run
+    its flags give from scratch (bit for bit on the trunk's platform). See docs/agents.md."""
     progress: bool = True
     """show a progress bar (steps/s, phase, latest episode return)."""
     print_every: int = 10
@@ -135,6 +145,15 @@ DEFAULT_HEAD_LOSS = "sum"
 
 # Flags accepted next to --resume: the output flags, and the device (which changes the last bits).
 RESUMABLE_FLAGS = ("resume", "progress", "print_every", "device")
+# Flags a --branch-from run sets for itself: its curriculum, and what only names or logs the run.
+CURRICULUM_FLAGS = (
+    "curriculum", "switch_rule", "switch_threshold", "switch_fraction", "switch_patience",
+    "switch_deadline", "switch_step", "reset_on_switch", "transition", "ramp_steps",
+)  # fmt: skip
+OUTPUT_FLAGS = (
+    "run_name", "runs_dir", "resume", "branch_from", "keep_checkpoints", "checkpoint_every",
+    "progress", "print_every", "device",
+)  # fmt: skip
 DEVICE = re.compile(r"auto|cpu|cuda(:\d+)?")
 
 
@@ -232,6 +251,7 @@ def check_common(args: TrainArgs) -> None:
         raise ConfigError("--reset-on-switch needs a curriculum that switches (auto or static)")
     check_switch_flags(args)
     check_critic_flags(args)
+    check_kept_checkpoints(args)
 
 
 def check_critic_flags(args: TrainArgs) -> None:
@@ -247,6 +267,35 @@ def check_critic_flags(args: TrainArgs) -> None:
             raise ConfigError(
                 "--head-loss is used only with --critic decomposed or decomposed-separate"
             )
+
+
+def check_kept_checkpoints(args: TrainArgs) -> None:
+    """``--keep-checkpoints``: iteration boundaries inside the run."""
+    for step in args.keep_checkpoints:
+        inside = is_step_count(step) and 0 < step < args.total_timesteps
+        if not (inside and step % args.steps_per_iter == 0):
+            raise ConfigError(
+                f"--keep-checkpoints {step!r}: a kept checkpoint lies at an iteration boundary "
+                f"inside the run, a multiple of --steps-per-iter {args.steps_per_iter} below "
+                f"--total-timesteps {args.total_timesteps}"
+            )
+
+
+def branch_conflicts(args: TrainArgs, trunk: dict[str, Any]) -> list[str]:
+    """The resolved flags of a ``--branch-from`` run that differ from its trunk's (``trunk``: the
+    checkpoint's ``args``) although only the curriculum and the output flags may."""
+    free = {*CURRICULUM_FLAGS, *OUTPUT_FLAGS}
+    ours = dataclasses.asdict(args)
+    return [
+        name
+        for name in ours
+        if name not in free and _as_json(ours[name]) != _as_json(trunk.get(name))
+    ]
+
+
+def _as_json(value: Any) -> Any:
+    """Tuples as lists, as a checkpoint's ``args`` round-trip holds them."""
+    return list(value) if isinstance(value, tuple) else value
 
 
 def check_switch_flags(args: TrainArgs) -> None:

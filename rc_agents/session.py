@@ -39,11 +39,13 @@ import torch
 from tqdm import tqdm
 
 from rc_agents import __version__, checkpoint
+from rc_agents.branch import kept_checkpoint, replay_checks, trunk_dir, trunk_log
 from rc_agents.buffer import TermReplayBuffer
 from rc_agents.config import (
     RESUMABLE_FLAGS,
     ConfigError,
     TrainArgs,
+    branch_conflicts,
     changed_fields,
     check_common,
     checks_that_cannot_pass,
@@ -101,13 +103,29 @@ def saved_code_version(run_dir: Path, state: dict) -> str:
     return str(config.get("code_version", "unknown"))
 
 
-def incompatible(run_dir: Path, state: dict, cause: str) -> ConfigError:
+def incompatible(run_dir: Path, state: dict, cause: str, option: str = "--resume") -> ConfigError:
     """The one-line refusal of a checkpoint this code cannot load, naming both code versions."""
     return ConfigError(
-        f"--resume {run_dir}: the checkpoint was written by code version "
+        f"{option} {run_dir}: the checkpoint was written by code version "
         f"{saved_code_version(run_dir, state)} and this code version {code_version()} cannot "
-        f"load it ({cause.splitlines()[0]}); resume it with the code that wrote it"
+        f"load it ({cause.splitlines()[0]}); use the code that wrote it"
     )
+
+
+def load_checkpoint(path: Path, algo: str, option: str) -> dict:
+    """The checkpoint at ``path`` for ``option`` (--resume, --branch-from), refused with a
+    ``ConfigError`` when it is missing, of another format or of another algorithm."""
+    if not path.is_file():
+        raise ConfigError(f"{option} {path}: no checkpoint there")
+    state = checkpoint.load(path)
+    if state.get("format") != CHECKPOINT_FORMAT:
+        raise ConfigError(
+            f"{option} {path}: checkpoint format {state.get('format')}, this version "
+            f"reads format {CHECKPOINT_FORMAT} (see CHANGELOG.md)"
+        )
+    if state.get("algo") != algo:
+        raise ConfigError(f"{option} {path}: checkpoint is {state.get('algo')}, not {algo}")
+    return state
 
 
 def resumed_args(args: TrainArgs, state: dict, run_dir: Path) -> TrainArgs:
@@ -120,6 +138,38 @@ def resumed_args(args: TrainArgs, state: dict, run_dir: Path) -> TrainArgs:
     if args.device != "auto":
         given["device"] = args.device
     return type(args)(**{**saved, **given})
+
+
+def check_branch(args: TrainArgs, trunk: dict, path: Path) -> None:
+    """Refuse a ``--branch-from`` whose flags other than the curriculum's and the output flags
+    differ from the trunk's (compared resolved); note a trunk made on another platform."""
+    conflicts = branch_conflicts(args, trunk["args"])
+    if conflicts:
+        pairs = ", ".join(
+            f"--{flag(name)} {getattr(args, name)!r} (the trunk's {trunk['args'].get(name)!r})"
+            for name in conflicts
+        )
+        raise ConfigError(
+            f"--branch-from {path}: a branch changes only the curriculum flags and the output "
+            f"flags; {pairs}"
+        )
+    if int(trunk["step"]) >= args.total_timesteps:
+        raise ConfigError(f"--branch-from {path}: the trunk had finished; nothing to branch")
+    trunk_platform = trunk_config(path).get("platform")
+    if trunk_platform is not None and not same_platform(trunk_platform, platform_record()):
+        print(
+            f"note: {trunk_dir(path)} ran on another platform ({trunk_platform['cpu']}): the "
+            "branch is not bit-identical to a run of its flags from scratch here",
+            file=sys.stderr,
+        )
+
+
+def trunk_config(path: Path) -> dict:
+    """The config.json of the run the checkpoint at ``path`` belongs to ({} when unreadable)."""
+    try:
+        return json.loads((trunk_dir(path) / "config.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return {}
 
 
 RUN_FILES = ("config.json", "metrics.jsonl", "events.out.tfevents.*")
@@ -232,7 +282,8 @@ class Session:
         self._obs: np.ndarray | None = None
         self._episode_seed = 0
         self._episode_actions: list[np.ndarray] = []
-        self._resume_state: dict | None = None
+        self._resume_state: dict | None = None  # the checkpoint to resume, or a branch's trunk
+        self._branch_log: list[dict] | None = None  # a branch's log up to its trunk's step
         self.logger: RunLogger | None = None
         self.bar: tqdm | None = None
         self._code_version = code_version()
@@ -253,7 +304,7 @@ class Session:
         ``EnvError``) naming the problem, before any env step or file is written.
         ``check(args, env)`` validates the algorithm's own flags after resolution.
         """
-        state = None
+        state = trunk = None
         if args.resume is not None:
             extra = [f for f in changed_fields(args) if f not in RESUMABLE_FLAGS]
             if extra:
@@ -265,20 +316,13 @@ class Session:
             run_dir = Path(args.resume)
             if not (run_dir / "checkpoint.pt").is_file():
                 raise ConfigError(f"--resume {run_dir}: no checkpoint.pt there")
-            state = checkpoint.load(run_dir / "checkpoint.pt")
-            if state.get("format") != CHECKPOINT_FORMAT:
-                raise ConfigError(
-                    f"--resume {run_dir}: checkpoint format {state.get('format')}, this version "
-                    f"reads format {CHECKPOINT_FORMAT} (see CHANGELOG.md)"
-                )
-            if state.get("algo") != algo:
-                raise ConfigError(
-                    f"--resume {run_dir}: checkpoint is {state.get('algo')}, not {algo}"
-                )
+            state = load_checkpoint(run_dir / "checkpoint.pt", algo, "--resume")
             try:
                 args = resumed_args(args, state, run_dir)
             except (KeyError, TypeError) as e:
                 raise incompatible(run_dir, state, f"{type(e).__name__}: {e}") from None
+        elif args.branch_from is not None:
+            trunk = load_checkpoint(Path(args.branch_from), algo, "--branch-from")
         check_common(args)
         try:
             device = resolve_device(args.device)
@@ -328,6 +372,12 @@ class Session:
             except ConfigError:
                 env.close()
                 raise
+        if trunk is not None:
+            try:
+                check_branch(args, trunk, Path(args.branch_from))
+            except ConfigError:
+                env.close()
+                raise
         if state is None and family is None:  # a user's reward: its terms fail here, not at step 1
             try:
                 probe_first_step(args.env_id, args.w_c, parse_env_kwargs(args.env_kwargs))
@@ -351,14 +401,35 @@ class Session:
             clear_unfinished(run_dir)
         session = cls(args, algo, run_dir, env, family, margin, floor, head_weights)
         session._resume_state = state
+        if trunk is not None:
+            session._branch(trunk)
         if state is None:  # a resumed run said them when it started
             for note in session.notes:
                 print(f"note: {note}", file=sys.stderr)
         return session
 
-    def open(self, metrics_offset: int | None = None) -> None:
-        """Create the run directory and logs (a fresh run), or truncate ``metrics.jsonl`` to
-        ``metrics_offset`` bytes and TensorBoard to ``self.step`` (a resumed one)."""
+    def _branch(self, trunk: dict) -> None:
+        """Bring the curriculum to the trunk's step with the trunk's fit losses, and keep the
+        trunk's log as this run's from-scratch log (:mod:`rc_agents.branch`); ``restore`` then
+        loads the rest of the trunk's state."""
+        path = Path(self.args.branch_from)
+        try:
+            log = trunk_log(trunk_dir(path), int(trunk["metrics_offset"]))
+            self._branch_log = replay_checks(self.curriculum, log)
+        except ValueError as e:
+            self.env.close()
+            raise ConfigError(f"--branch-from {path}: {e}") from None
+        self._resume_state = trunk
+        print(
+            f"branch: the state and log of {trunk_dir(path)} at step {trunk['step']}, "
+            f"then this run's curriculum ({self.args.curriculum})",
+            file=sys.stderr,
+        )
+
+    def open(self, metrics_offset: int | None = None, log: list[dict] | None = None) -> None:
+        """Create the run directory and logs (a fresh run, whose log starts with ``log`` when
+        it is a branch), or truncate ``metrics.jsonl`` to ``metrics_offset`` bytes and
+        TensorBoard to ``self.step`` (a resumed one)."""
         self.run_dir.mkdir(parents=True, exist_ok=True)
         if metrics_offset is None:
             config = {
@@ -376,9 +447,15 @@ class Session:
                 "metrics_format": METRICS_FORMAT,
                 "platform": platform_record(),
             }
+            if self.args.branch_from is not None:
+                config["branched_from"] = self._branch_record()
             write_json(self.run_dir / "config.json", config)
             self.logger = RunLogger(self.run_dir)
-            self._new_episode()
+            if log is None:
+                self._new_episode()
+            for record in log or []:
+                values = {k: v for k, v in record.items() if k not in ("kind", "step")}
+                self.logger.log(record["kind"], record["step"], values)
         else:
             self._record_resume_platform()
             self.logger = RunLogger(self.run_dir, offset=metrics_offset, purge_step=self.step + 1)
@@ -391,6 +468,17 @@ class Session:
             disable=not self.args.progress,
             desc=f"{self.algo} {self.args.env_id}",
         )
+
+    def _branch_record(self) -> dict[str, Any]:
+        """config.json's ``branched_from``: the trunk's checkpoint, step, code and platform."""
+        path = Path(self.args.branch_from)
+        trunk = trunk_config(path)
+        return {
+            "checkpoint": str(path),
+            "step": self.step,
+            "code_version": trunk.get("code_version"),
+            "platform": trunk.get("platform"),
+        }
 
     def _record_resume_platform(self) -> None:
         """A run continued on another platform says so, and ``config.json`` lists where and when
@@ -437,13 +525,15 @@ class Session:
         versions; a finished run is only reported (``finish`` then rewrites its summary).
         """
         state, self._resume_state = self._resume_state, None
+        log, self._branch_log = self._branch_log, None
         if state is None:
             self.open()
             return
         try:
             agent.load_state_dict(state["agent"])
             self.buffer.load_state_dict(state["buffer"])
-            self.curriculum.load_state_dict(state["curriculum"])
+            if log is None:  # a branch brought its own curriculum to the step (_branch)
+                self.curriculum.load_state_dict(state["curriculum"])
             self.tracker.load_state_dict(state["tracker"])
             self.step, self.iteration = int(state["step"]), int(state["iteration"])
             self.episode, self.last_return = int(state["episode"]), state["last_return"]
@@ -451,6 +541,10 @@ class Session:
             offset, rng = int(state["metrics_offset"]), state["rng"]
             seed, actions, obs = int(state["episode_seed"]), state["episode_actions"], state["obs"]
         except (KeyError, TypeError, ValueError, RuntimeError) as e:
+            if log is not None:
+                path = Path(self.args.branch_from)
+                cause = f"{type(e).__name__}: {e}"
+                raise incompatible(trunk_dir(path), state, cause, "--branch-from") from e
             raise incompatible(self.run_dir, state, f"{type(e).__name__}: {e}") from e
         if self.done:
             print(
@@ -459,7 +553,10 @@ class Session:
                 flush=True,
             )
             return
-        self.open(offset)
+        if log is None:
+            self.open(offset)
+        else:
+            self.open(log=log)
         self._replay_episode(seed, actions, obs)
         # The CUDA generators only on the device they were saved from (elsewhere they do not apply).
         same_device = str(self.device) == state["args"].get("device")
@@ -589,6 +686,8 @@ class Session:
             self.evaluate(agent)
         if self.done or (a.checkpoint_every and self.iteration % a.checkpoint_every == 0):
             self.save(agent)
+        if self.step in a.keep_checkpoints:
+            self.save(agent, kept_checkpoint(self.run_dir, self.step))
         self.bar.update(self._collected)
         postfix = {"phase": c.phase}
         if self.last_return is not None:
@@ -626,8 +725,9 @@ class Session:
         self.logger.log("eval", self.step, result)
         return result
 
-    def save(self, agent: Agent) -> None:
-        """Write ``checkpoint.pt`` atomically (at an iteration boundary)."""
+    def save(self, agent: Agent, path: Path | None = None) -> None:
+        """Write ``checkpoint.pt`` (or ``path``, a kept checkpoint) atomically, at an iteration
+        boundary."""
         offset = self.logger.flush()
         state = {
             "format": CHECKPOINT_FORMAT,
@@ -651,7 +751,9 @@ class Session:
             "rng": checkpoint.rng_state(self.rng),
             "agent": agent.state_dict(),
         }
-        checkpoint.save_atomic(state, self.run_dir / "checkpoint.pt")
+        path = path or self.run_dir / "checkpoint.pt"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        checkpoint.save_atomic(state, path)
 
     def finish(self, agent: Agent) -> dict[str, Any]:
         """Write ``summary.json``, close logs and envs; returns the summary."""

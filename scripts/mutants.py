@@ -224,6 +224,21 @@ MUTANTS = [
     Mutant("single-file SAC: headroom without its floor at 0", "standalone/rc_sac.py",
            "max(self.highest + self.v_high, 0.0)", "(self.highest + self.v_high)",
            "tests/agents/test_standalone.py"),
+    Mutant("a branch's log keeps the trunk's count below the threshold", "rc_agents/branch.py",
+           '"below": curriculum.below,', '"below": record["below"],',
+           "tests/agents/test_branch.py"),
+    Mutant("a branch loads the trunk's curriculum state", "rc_agents/session.py",
+           "if log is None:  # a branch brought", "if True:  # a branch brought",
+           "tests/agents/test_branch.py"),
+    Mutant("a branch that switches before its branch point is not refused", "rc_agents/branch.py",
+           'if curriculum.observe(record["step"], record["fit_loss"]):', 'if curriculum.observe(record["step"], record["fit_loss"]) and False:',
+           "tests/agents/test_branch.py"),
+    Mutant("a branch may change any flag", "rc_agents/config.py",
+           "if name not in free and _as_json", "if False and _as_json",
+           "tests/agents/test_branch.py"),
+    Mutant("a checkpoint kept one iteration early", "rc_agents/session.py",
+           "if self.step in a.keep_checkpoints:", "if self.step + a.steps_per_iter in a.keep_checkpoints:",
+           "tests/agents/test_branch.py"),
 ]
 # fmt: on
 

@@ -132,6 +132,8 @@ def rerun_flags(config: dict[str, Any], runs_dir: Path) -> dict[str, Any]:
         "runs_dir": str(runs_dir),
         "run_name": "rerun",
         "resume": None,
+        "branch_from": None,  # a branch is the run its flags give from scratch
+        "keep_checkpoints": [],
         "progress": False,
         "print_every": 0,
         "checkpoint_every": 0,

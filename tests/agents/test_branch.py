@@ -1,0 +1,149 @@
+"""Branching (--keep-checkpoints, --branch-from): a branch is the run its flags give from scratch."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import torch
+
+from rc_agents import rc_sac, rc_td3
+from rc_agents.branch import kept_checkpoint
+from rc_agents.config import ConfigError
+from rc_agents.experiments.verify import rerun_flags
+from rc_agents.runlog import read_metrics
+from tests.agents.test_session import deterministic, tiny
+
+ALGOS = {"td3": rc_td3, "sac": rc_sac}
+# tiny(): six iterations of 150 steps, warm-up 150, switch after 3 checks below the threshold
+STATIC_TRUNK = {"curriculum": "static", "switch_step": 750, "keep_checkpoints": (300, 450)}
+
+
+def agent_tensors(run_dir):
+    state = torch.load(run_dir / "checkpoint.pt", weights_only=True)
+    return state["agent"], state["buffer"]
+
+
+def assert_same_run(a, b):
+    """Same log (but the wall clock), summary and final networks and buffer."""
+    assert deterministic(read_metrics(a)) == deterministic(read_metrics(b))
+    summary_a = json.loads((a / "summary.json").read_text())
+    summary_b = json.loads((b / "summary.json").read_text())
+    summary_a.pop("wall_seconds"), summary_b.pop("wall_seconds")
+    assert summary_a == summary_b
+    (agent_a, buffer_a), (agent_b, buffer_b) = agent_tensors(a), agent_tensors(b)
+    for net in ("actor", "critic"):
+        for name, tensor in agent_a[net].items():
+            assert torch.equal(tensor, agent_b[net][name]), (net, name)
+    assert torch.equal(buffer_a["obs"], buffer_b["obs"])
+
+
+@pytest.mark.parametrize("algo", ["td3", "sac"])
+def test_a_static_branch_equals_the_static_run_from_scratch(algo, tmp_path):
+    module = ALGOS[algo]
+    module.main(tiny(module, tmp_path, run_name="trunk", **STATIC_TRUNK))
+    assert kept_checkpoint(tmp_path / "trunk", 300).is_file()
+    assert kept_checkpoint(tmp_path / "trunk", 450).is_file()
+    branch_args = dict(curriculum="static", switch_step=400)
+    module.main(tiny(module, tmp_path, run_name="scratch", **branch_args))
+    module.main(
+        tiny(
+            module,
+            tmp_path,
+            run_name="branch",
+            branch_from=str(kept_checkpoint(tmp_path / "trunk", 300)),
+            **branch_args,
+        )
+    )
+    switches = [r["step"] for r in read_metrics(tmp_path / "branch", "switch")]
+    assert switches == [450]  # the first check at or after 400, after the branch point 300
+    assert_same_run(tmp_path / "scratch", tmp_path / "branch")
+    config = json.loads((tmp_path / "branch" / "config.json").read_text())
+    assert config["branched_from"]["step"] == 300
+    assert (config["curriculum"], config["switch_step"]) == ("static", 400)
+
+
+def test_an_auto_branch_with_a_reset_equals_its_run_from_scratch(tmp_path):
+    """The auto rule's count below the threshold is rebuilt from the trunk's fit losses: the
+    branch switches at the third check after warm-up (step 600) as from scratch, and resets."""
+    rc_td3.main(tiny(rc_td3, tmp_path, run_name="trunk", **STATIC_TRUNK))
+    reset = dict(curriculum="auto", reset_on_switch="buffer")
+    rc_td3.main(tiny(rc_td3, tmp_path, run_name="scratch", **reset))
+    rc_td3.main(
+        tiny(
+            rc_td3,
+            tmp_path,
+            run_name="branch",
+            branch_from=str(kept_checkpoint(tmp_path / "trunk", 450)),
+            **reset,
+        )
+    )
+    switches = read_metrics(tmp_path / "branch", "switch")
+    assert [(r["step"], r["reset_on_switch"]) for r in switches] == [(600, "buffer")]
+    records = [r for r in read_metrics(tmp_path / "branch", "iteration") if r["step"] <= 450]
+    assert [r["below"] for r in records] == [0, 1, 2]  # the auto rule's own count, not static's
+    assert_same_run(tmp_path / "scratch", tmp_path / "branch")
+
+
+def test_a_branch_that_would_have_switched_before_its_branch_point_is_refused(tmp_path):
+    rc_td3.main(tiny(rc_td3, tmp_path, run_name="trunk", **STATIC_TRUNK))
+    late = str(kept_checkpoint(tmp_path / "trunk", 450))
+    with pytest.raises(ConfigError, match=r"switches at step 300 \(static\), by the branch"):
+        rc_td3.main(
+            tiny(rc_td3, tmp_path, run_name="b", branch_from=late, curriculum="static",
+                 switch_step=300)  # fmt: skip
+        )
+    with pytest.raises(ConfigError, match="off"):
+        rc_td3.main(tiny(rc_td3, tmp_path, run_name="b", branch_from=late, curriculum="off"))
+    assert not (tmp_path / "b").exists()
+
+
+def test_a_branch_of_a_trunk_past_its_switch_is_refused(tmp_path):
+    rc_td3.main(
+        tiny(rc_td3, tmp_path, run_name="trunk", curriculum="static", switch_step=300,
+             keep_checkpoints=(450,))  # fmt: skip
+    )
+    with pytest.raises(ConfigError, match="trunk was in phase 1 at step 300"):
+        rc_td3.main(
+            tiny(rc_td3, tmp_path, run_name="b", curriculum="static", switch_step=600,
+                 branch_from=str(kept_checkpoint(tmp_path / "trunk", 450)))  # fmt: skip
+        )
+
+
+def test_a_branch_may_change_only_the_curriculum_and_output_flags(tmp_path):
+    rc_td3.main(tiny(rc_td3, tmp_path, run_name="trunk", **STATIC_TRUNK))
+    kept = str(kept_checkpoint(tmp_path / "trunk", 300))
+    with pytest.raises(ConfigError, match=r"--learning-rate 0\.001 \(the trunk's 0\.0003\)"):
+        rc_td3.main(
+            tiny(rc_td3, tmp_path, run_name="b", branch_from=kept, curriculum="static",
+                 switch_step=600, learning_rate=1e-3)  # fmt: skip
+        )
+    with pytest.raises(ConfigError, match="--total-timesteps"):
+        rc_td3.main(
+            tiny(rc_td3, tmp_path, run_name="b", branch_from=kept, curriculum="static",
+                 switch_step=600, total_timesteps=1200)  # fmt: skip
+        )
+    with pytest.raises(ConfigError, match="is rc_td3, not rc_sac"):
+        rc_sac.main(tiny(rc_sac, tmp_path, run_name="b", branch_from=kept))
+    with pytest.raises(ConfigError, match="no checkpoint there"):
+        rc_td3.main(tiny(rc_td3, tmp_path, run_name="b", branch_from=str(tmp_path / "nope.pt")))
+
+
+@pytest.mark.parametrize("steps", [(100,), (900,), (0,), (1050,)])
+def test_kept_checkpoints_lie_on_iteration_boundaries_inside_the_run(steps, tmp_path):
+    with pytest.raises(ConfigError, match="--keep-checkpoints"):
+        rc_td3.main(tiny(rc_td3, tmp_path, run_name="r", keep_checkpoints=steps))
+
+
+def test_a_branch_resumes_as_a_run_of_its_own_and_verify_reruns_it_from_scratch(tmp_path):
+    rc_td3.main(tiny(rc_td3, tmp_path, run_name="trunk", **STATIC_TRUNK))
+    kept = str(kept_checkpoint(tmp_path / "trunk", 300))
+    rc_td3.main(
+        tiny(rc_td3, tmp_path, run_name="branch", branch_from=kept, curriculum="static",
+             switch_step=400)  # fmt: skip
+    )
+    config = json.loads((tmp_path / "branch" / "config.json").read_text())
+    flags = rerun_flags(config, tmp_path / "rerun")
+    assert flags["branch_from"] is None and flags["keep_checkpoints"] == []
+    rc_td3.main(rc_td3.Args(resume=str(tmp_path / "branch")))  # finished: only reported
+    assert len(read_metrics(tmp_path / "branch", "switch")) == 1
