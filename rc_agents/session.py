@@ -39,7 +39,14 @@ import torch
 from tqdm import tqdm
 
 from rc_agents import __version__, checkpoint
-from rc_agents.branch import kept_checkpoint, replay_checks, trunk_dir, trunk_log
+from rc_agents.branch import (
+    branch_point,
+    kept_checkpoint,
+    kept_steps,
+    replay_checks,
+    trunk_dir,
+    trunk_log,
+)
 from rc_agents.buffer import TermReplayBuffer
 from rc_agents.config import (
     RESUMABLE_FLAGS,
@@ -164,6 +171,18 @@ def check_branch(args: TrainArgs, trunk: dict, path: Path) -> None:
         )
 
 
+def latest_kept(path: Path) -> Path:
+    """``path``, or for a trunk's folder its latest kept checkpoint (``ConfigError``: none)."""
+    if not path.is_dir():
+        return path
+    steps = kept_steps(path)
+    if not steps:
+        raise ConfigError(
+            f"--branch-from {path}: no kept checkpoints (run it with --keep-checkpoints)"
+        )
+    return kept_checkpoint(path, steps[-1])
+
+
 def trunk_config(path: Path) -> dict:
     """The config.json of the run the checkpoint at ``path`` belongs to ({} when unreadable)."""
     try:
@@ -172,8 +191,8 @@ def trunk_config(path: Path) -> dict:
         return {}
 
 
-RUN_FILES = ("config.json", "metrics.jsonl", "events.out.tfevents.*")
-"""What a run writes before its first checkpoint."""
+RUN_FILES = ("config.json", "metrics.jsonl", "events.out.tfevents.*", "checkpoints/step-*.pt")
+"""What a run writes before its first checkpoint.pt."""
 
 
 def clear_unfinished(run_dir: Path) -> None:
@@ -284,6 +303,7 @@ class Session:
         self._episode_actions: list[np.ndarray] = []
         self._resume_state: dict | None = None  # the checkpoint to resume, or a branch's trunk
         self._branch_log: list[dict] | None = None  # a branch's log up to its trunk's step
+        self._branch_checkpoint: Path | None = None  # the trunk's checkpoint it starts from
         self.logger: RunLogger | None = None
         self.bar: tqdm | None = None
         self._code_version = code_version()
@@ -321,8 +341,8 @@ class Session:
                 args = resumed_args(args, state, run_dir)
             except (KeyError, TypeError) as e:
                 raise incompatible(run_dir, state, f"{type(e).__name__}: {e}") from None
-        elif args.branch_from is not None:
-            trunk = load_checkpoint(Path(args.branch_from), algo, "--branch-from")
+        elif args.branch_from is not None:  # a trunk's folder: its flags from its latest kept one
+            trunk = load_checkpoint(latest_kept(Path(args.branch_from)), algo, "--branch-from")
         check_common(args)
         try:
             device = resolve_device(args.device)
@@ -374,7 +394,7 @@ class Session:
                 raise
         if trunk is not None:
             try:
-                check_branch(args, trunk, Path(args.branch_from))
+                check_branch(args, trunk, latest_kept(Path(args.branch_from)))
             except ConfigError:
                 env.close()
                 raise
@@ -412,17 +432,20 @@ class Session:
         """Bring the curriculum to the trunk's step with the trunk's fit losses, and keep the
         trunk's log as this run's from-scratch log (:mod:`rc_agents.branch`); ``restore`` then
         loads the rest of the trunk's state."""
-        path = Path(self.args.branch_from)
+        given = Path(self.args.branch_from)
         try:
+            path = branch_point(given, self.curriculum) if given.is_dir() else given
+            if path != latest_kept(given):
+                trunk = load_checkpoint(path, self.algo, "--branch-from")
             log = trunk_log(trunk_dir(path), int(trunk["metrics_offset"]))
             self._branch_log = replay_checks(self.curriculum, log)
-        except ValueError as e:
+        except ValueError as e:  # ConfigError too
             self.env.close()
-            raise ConfigError(f"--branch-from {path}: {e}") from None
-        self._resume_state = trunk
+            raise ConfigError(f"--branch-from {given}: {e}") from None
+        self._resume_state, self._branch_checkpoint = trunk, path
         print(
-            f"branch: the state and log of {trunk_dir(path)} at step {trunk['step']}, "
-            f"then this run's curriculum ({self.args.curriculum})",
+            f"branch: the state and log of {trunk_dir(path)} at step {trunk['step']} "
+            f"({path.name}), then this run's curriculum ({self.args.curriculum})",
             file=sys.stderr,
         )
 
@@ -471,7 +494,7 @@ class Session:
 
     def _branch_record(self) -> dict[str, Any]:
         """config.json's ``branched_from``: the trunk's checkpoint, step, code and platform."""
-        path = Path(self.args.branch_from)
+        path = self._branch_checkpoint
         trunk = trunk_config(path)
         return {
             "checkpoint": str(path),
@@ -542,7 +565,7 @@ class Session:
             seed, actions, obs = int(state["episode_seed"]), state["episode_actions"], state["obs"]
         except (KeyError, TypeError, ValueError, RuntimeError) as e:
             if log is not None:
-                path = Path(self.args.branch_from)
+                path = self._branch_checkpoint
                 cause = f"{type(e).__name__}: {e}"
                 raise incompatible(trunk_dir(path), state, cause, "--branch-from") from e
             raise incompatible(self.run_dir, state, f"{type(e).__name__}: {e}") from e

@@ -28,8 +28,10 @@ IGNORED_KEYS = frozenset(
     {"seed", "run_name", "runs_dir", "resume", "progress", "torch_threads", "device", "compile"}
     | {"eval_every", "eval_episodes", "checkpoint_every", "code_version"}
     | {"print_every", "metrics_format", "platform", "resumed_on", "notes"}
+    | {"keep_checkpoints", "branch_from", "branched_from"}
 )
-"""config keys that cannot change the training data or are per-run by nature."""
+"""config keys that cannot change the training data or are per-run by nature (a branch is the
+run its flags give from scratch: ``rc_agents.branch``)."""
 DERIVED_KEYS = frozenset(
     {"algo", "reward_family", "reward_spec", "obs_dim", "action_dim"}
     | {"switch_margin", "fit_loss_floor", "base_value_range", "episode_steps"}

@@ -10,6 +10,7 @@ import torch
 from rc_agents import rc_sac, rc_td3
 from rc_agents.branch import kept_checkpoint
 from rc_agents.config import ConfigError
+from rc_agents.experiments.grouping import group_runs, load_run
 from rc_agents.experiments.verify import rerun_flags
 from rc_agents.runlog import read_metrics
 from tests.agents.test_session import deterministic, tiny
@@ -61,6 +62,9 @@ def test_a_static_branch_equals_the_static_run_from_scratch(algo, tmp_path):
     config = json.loads((tmp_path / "branch" / "config.json").read_text())
     assert config["branched_from"]["step"] == 300
     assert (config["curriculum"], config["switch_step"]) == ("static", 400)
+    # the report takes a branch for the run of its flags: the same configuration and seed
+    with pytest.raises(ValueError, match="seed.s. 3 more than once"):
+        group_runs([load_run(tmp_path / "scratch"), load_run(tmp_path / "branch")])
 
 
 def test_an_auto_branch_with_a_reset_equals_its_run_from_scratch(tmp_path):
@@ -74,10 +78,12 @@ def test_an_auto_branch_with_a_reset_equals_its_run_from_scratch(tmp_path):
             rc_td3,
             tmp_path,
             run_name="branch",
-            branch_from=str(kept_checkpoint(tmp_path / "trunk", 450)),
+            branch_from=str(tmp_path / "trunk"),  # the latest kept checkpoint before 600: 450
             **reset,
         )
     )
+    config = json.loads((tmp_path / "branch" / "config.json").read_text())
+    assert config["branched_from"]["step"] == 450
     switches = read_metrics(tmp_path / "branch", "switch")
     assert [(r["step"], r["reset_on_switch"]) for r in switches] == [(600, "buffer")]
     records = [r for r in read_metrics(tmp_path / "branch", "iteration") if r["step"] <= 450]
@@ -90,23 +96,55 @@ def test_a_branch_that_would_have_switched_before_its_branch_point_is_refused(tm
     late = str(kept_checkpoint(tmp_path / "trunk", 450))
     with pytest.raises(ConfigError, match=r"switches at step 300 \(static\), by the branch"):
         rc_td3.main(
-            tiny(rc_td3, tmp_path, run_name="b", branch_from=late, curriculum="static",
-                 switch_step=300)  # fmt: skip
+            tiny(
+                rc_td3,
+                tmp_path,
+                run_name="b",
+                branch_from=late,
+                curriculum="static",
+                switch_step=300,
+            )
         )
     with pytest.raises(ConfigError, match="off"):
         rc_td3.main(tiny(rc_td3, tmp_path, run_name="b", branch_from=late, curriculum="off"))
+    with pytest.raises(ConfigError, match="kept no checkpoint before step 300"):
+        rc_td3.main(
+            tiny(
+                rc_td3,
+                tmp_path,
+                run_name="b",
+                branch_from=str(tmp_path / "trunk"),
+                curriculum="static",
+                switch_step=250,
+            )
+        )
     assert not (tmp_path / "b").exists()
+    rc_td3.main(tiny(rc_td3, tmp_path, run_name="bare", curriculum="static", switch_step=750))
+    with pytest.raises(ConfigError, match="no kept checkpoints"):
+        rc_td3.main(tiny(rc_td3, tmp_path, run_name="b", branch_from=str(tmp_path / "bare")))
 
 
 def test_a_branch_of_a_trunk_past_its_switch_is_refused(tmp_path):
     rc_td3.main(
-        tiny(rc_td3, tmp_path, run_name="trunk", curriculum="static", switch_step=300,
-             keep_checkpoints=(450,))  # fmt: skip
+        tiny(
+            rc_td3,
+            tmp_path,
+            run_name="trunk",
+            curriculum="static",
+            switch_step=300,
+            keep_checkpoints=(450,),
+        )
     )
     with pytest.raises(ConfigError, match="trunk was in phase 1 at step 300"):
         rc_td3.main(
-            tiny(rc_td3, tmp_path, run_name="b", curriculum="static", switch_step=600,
-                 branch_from=str(kept_checkpoint(tmp_path / "trunk", 450)))  # fmt: skip
+            tiny(
+                rc_td3,
+                tmp_path,
+                run_name="b",
+                curriculum="static",
+                switch_step=600,
+                branch_from=str(kept_checkpoint(tmp_path / "trunk", 450)),
+            )
         )
 
 
@@ -115,13 +153,27 @@ def test_a_branch_may_change_only_the_curriculum_and_output_flags(tmp_path):
     kept = str(kept_checkpoint(tmp_path / "trunk", 300))
     with pytest.raises(ConfigError, match=r"--learning-rate 0\.001 \(the trunk's 0\.0003\)"):
         rc_td3.main(
-            tiny(rc_td3, tmp_path, run_name="b", branch_from=kept, curriculum="static",
-                 switch_step=600, learning_rate=1e-3)  # fmt: skip
+            tiny(
+                rc_td3,
+                tmp_path,
+                run_name="b",
+                branch_from=kept,
+                curriculum="static",
+                switch_step=600,
+                learning_rate=1e-3,
+            )
         )
     with pytest.raises(ConfigError, match="--total-timesteps"):
         rc_td3.main(
-            tiny(rc_td3, tmp_path, run_name="b", branch_from=kept, curriculum="static",
-                 switch_step=600, total_timesteps=1200)  # fmt: skip
+            tiny(
+                rc_td3,
+                tmp_path,
+                run_name="b",
+                branch_from=kept,
+                curriculum="static",
+                switch_step=600,
+                total_timesteps=1200,
+            )
         )
     with pytest.raises(ConfigError, match="is rc_td3, not rc_sac"):
         rc_sac.main(tiny(rc_sac, tmp_path, run_name="b", branch_from=kept))
@@ -139,8 +191,14 @@ def test_a_branch_resumes_as_a_run_of_its_own_and_verify_reruns_it_from_scratch(
     rc_td3.main(tiny(rc_td3, tmp_path, run_name="trunk", **STATIC_TRUNK))
     kept = str(kept_checkpoint(tmp_path / "trunk", 300))
     rc_td3.main(
-        tiny(rc_td3, tmp_path, run_name="branch", branch_from=kept, curriculum="static",
-             switch_step=400)  # fmt: skip
+        tiny(
+            rc_td3,
+            tmp_path,
+            run_name="branch",
+            branch_from=kept,
+            curriculum="static",
+            switch_step=400,
+        )
     )
     config = json.loads((tmp_path / "branch" / "config.json").read_text())
     flags = rerun_flags(config, tmp_path / "rerun")
