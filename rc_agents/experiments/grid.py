@@ -33,6 +33,8 @@ CURRICULA = ("auto", "static", "off")
 RESETS = ("none", "weights", "buffer")
 TRANSITIONS = ("hard", "ramp")
 CRITICS = ("scalar", "decomposed", "decomposed-separate")
+TRUNK_FIELDS = ("algo", "env", "wc", "seed", "critic")
+"""the fields of a point that --branch-from's template may name."""
 # The package each non-local backend imports, and the extra that installs it.
 ENGINES = {"submitit": ("submitit", "slurm"), "ray": ("ray", "ray")}
 # Flags that only a backend reads: set for another backend they are an error.
@@ -82,6 +84,12 @@ class SweepArgs:
     array's parallelism; ray: tasks in flight; default for both: no limit)."""
     extra: str = ""
     """further flags for every run, as one shell-quoted string (--extra="--torch-threads 2")."""
+    branch_from: str | None = None
+    """the trunk each run branches from (the agents' --branch-from): a path with the point's
+    fields {algo}, {env} and {wc} as in run names ({env}: the ID with "/" as "_"), {seed},
+    {critic}, e.g. runs/{algo}__{env}__static250000__none__wc{wc}__s{seed}. Run the trunks
+    (--extra="--keep-checkpoints ...") in a sweep of their own first: a branch starts from the
+    latest kept checkpoint there is when it starts (docs/agents.md, "Branching")."""
     dry_run: bool = False
     """print the commands instead of running them."""
     list_grid: Annotated[bool, tyro.conf.arg(name="list")] = False
@@ -171,6 +179,16 @@ def check(args: SweepArgs) -> None:
     except ValueError as e:  # unbalanced quotes or a non-integer --torch-threads
         raise SystemExit(f"error: --extra {args.extra!r}: {e}") from None
     check_backend(args, threads)
+    if args.branch_from is not None:
+        try:
+            commands(args)
+        except (KeyError, IndexError) as e:
+            raise SystemExit(
+                f"error: --branch-from {args.branch_from!r}: no field {e} (the fields: "
+                f"{', '.join('{' + k + '}' for k in TRUNK_FIELDS)})"
+            ) from None
+        except ValueError as e:
+            raise SystemExit(f"error: --branch-from {args.branch_from!r}: {e}") from None
     import gymnasium as gym
 
     import rc_envs  # noqa: F401  (registers the IDs)
@@ -256,17 +274,22 @@ def points(args: SweepArgs) -> list[Point]:
     return out
 
 
-def command(point: Point, args: SweepArgs) -> tuple[str, list[str]]:
-    """``(run_name, argv)`` of one grid point: the one place a point becomes a command line."""
+def command_name(point: Point, args: SweepArgs) -> str:
+    """The run name of one grid point (the module docstring's pattern)."""
     label = point.curriculum if point.switch_step is None else f"static{point.switch_step}"
     if point.transition == "ramp":
         label += f"-ramp{args.ramp_steps}"
     kwargs = "".join(f"__{k}-{v}" for k, v in point.env_kwargs)
     critic = "" if point.critic == "scalar" else f"__critic-{point.critic}"
-    name = (
+    return (
         f"{point.algo}__{point.env.replace('/', '_')}__{label}__{point.reset}"
         f"__wc{point.w_c:g}{kwargs}{critic}__s{point.seed}"
     )
+
+
+def command(point: Point, args: SweepArgs) -> tuple[str, list[str]]:
+    """``(run_name, argv)`` of one grid point: the one place a point becomes a command line."""
+    name = command_name(point, args)
     argv = [
         sys.executable, "-m", f"rc_agents.{point.algo}",
         "--env-id", point.env, "--w-c", str(point.w_c), "--seed", str(point.seed),
@@ -282,7 +305,22 @@ def command(point: Point, args: SweepArgs) -> tuple[str, list[str]]:
         argv += ["--env-kwargs", *(f"{k}={v}" for k, v in point.env_kwargs)]
     if point.critic != "scalar":
         argv += ["--critic", point.critic]
+    if args.branch_from is not None:
+        argv += ["--branch-from", trunk(point, args)]
     return name, argv + shlex.split(args.extra)
+
+
+def trunk(point: Point, args: SweepArgs) -> str:
+    """The point's ``--branch-from`` path: the template with the point's fields. Raises
+    ``KeyError`` for a field the template names that a point has not, and ``ValueError`` for a
+    point that would branch from its own run."""
+    fields = dict(zip(TRUNK_FIELDS, (point.algo, point.env.replace("/", "_"), f"{point.w_c:g}",
+                                     point.seed, point.critic), strict=True))  # fmt: skip
+    path = args.branch_from.format(**fields)
+    own = Path(args.runs_dir) / command_name(point, args)
+    if Path(path).resolve() == own.resolve():
+        raise ValueError(f"{own.name} would branch from itself: run the trunks in their own sweep")
+    return path
 
 
 def commands(args: SweepArgs) -> list[tuple[str, list[str]]]:

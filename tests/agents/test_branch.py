@@ -10,10 +10,12 @@ import torch
 from rc_agents import rc_sac, rc_td3
 from rc_agents.branch import kept_checkpoint
 from rc_agents.config import ConfigError
+from rc_agents.experiments import grid, sweep
 from rc_agents.experiments.grouping import group_runs, load_run
 from rc_agents.experiments.verify import rerun_flags
 from rc_agents.runlog import read_metrics
 from tests.agents.test_session import deterministic, tiny
+from tests.agents.toy_envs import PENDULUM
 
 ALGOS = {"td3": rc_td3, "sac": rc_sac}
 # tiny(): six iterations of 150 steps, warm-up 150, switch after 3 checks below the threshold
@@ -205,3 +207,26 @@ def test_a_branch_resumes_as_a_run_of_its_own_and_verify_reruns_it_from_scratch(
     assert flags["branch_from"] is None and flags["keep_checkpoints"] == []
     rc_td3.main(rc_td3.Args(resume=str(tmp_path / "branch")))  # finished: only reported
     assert len(read_metrics(tmp_path / "branch", "switch")) == 1
+
+
+def test_a_sweep_of_branches_starts_each_from_its_seeds_trunk(tmp_path):
+    tiny_flags = "--steps-per-iter 150 --learning-starts 150 --batch-size 32 --eval-every 0"
+    common = dict(
+        envs=[PENDULUM], seeds=[1, 2], total_timesteps=900, runs_dir=str(tmp_path), jobs=2,
+        curricula=["static"],
+    )  # fmt: skip
+    trunks = grid.SweepArgs(
+        **common, switch_fractions=[0.8], extra=f"{tiny_flags} --keep-checkpoints 300 450"
+    )
+    assert sweep.main(trunks) == 0
+    template = str(tmp_path / "{algo}__{env}__static720__none__wc{wc}__s{seed}")
+    branches = grid.SweepArgs(
+        **common, switch_fractions=[0.5], extra=tiny_flags, branch_from=template
+    )
+    assert sweep.main(branches) == 0
+    for seed in (1, 2):
+        name = f"rc_td3__{PENDULUM}__static450__none__wc1__s{seed}"
+        config = json.loads((tmp_path / name / "config.json").read_text())
+        # the latest kept checkpoint before the branch's switch at 450, of its own seed's trunk
+        assert config["branched_from"]["step"] == 300
+        assert f"__s{seed}/checkpoints" in config["branched_from"]["checkpoint"]

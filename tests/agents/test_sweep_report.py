@@ -102,6 +102,20 @@ def test_sweep_skips_finished_runs_and_resumes_interrupted_ones(capsys, tmp_path
     assert "--seed 3" in out[2]
 
 
+def test_sweep_branches_every_point_from_the_trunk_of_its_seed():
+    template = "trunks/{algo}__{env}__static250000__none__wc{wc}__s{seed}"
+    args = grid.SweepArgs(
+        envs=["rc_envs/walker-run-v0"], seeds=[1, 2], curricula=["static", "auto"],
+        switch_fractions=[0.125], resets=["none", "weights"], total_timesteps=500_000,
+        branch_from=template,
+    )  # fmt: skip
+    for name, argv in grid.commands(args):
+        seed = name.rsplit("__s", 1)[1]
+        trunk = f"trunks/rc_td3__rc_envs_walker-run-v0__static250000__none__wc1__s{seed}"
+        assert argv[argv.index("--branch-from") + 1] == trunk, name
+    assert len(grid.commands(args)) == 2 * 2 * 2
+
+
 def test_sweep_rejects_unknown_values():
     with pytest.raises(SystemExit, match="curricula"):
         grid.check(grid.SweepArgs(curricula=["sometimes"]))
@@ -171,6 +185,11 @@ def test_run_point_derives_the_command_when_it_starts(monkeypatch, tmp_path):
         ({"extra": "--flag 'unclosed"}, "--extra"),
         ({"index": 0, "runs_dir": "/no/such/dir/runs"}, "/no/such/dir does not exist"),
         ({"backend": "submitit", "submitit_cluster": "local", "timeout_min": 0}, "--timeout-min"),
+        ({"branch_from": "runs/{algo}__{task}"}, "no field 'task' (the fields: {algo}, {env}"),
+        (
+            {"branch_from": "runs/{algo}__{env}__off__none__wc{wc}__s{seed}"},
+            "rc_td3__rc_envs_cartpole-swingup-v0__off__none__wc1__s1 would branch from itself",
+        ),
     ],
 )
 def test_sweep_rejects_bad_flags_before_anything_starts(changes, message):
