@@ -10,10 +10,11 @@ import torch
 from rc_agents import rc_sac, rc_td3
 from rc_agents.branch import kept_checkpoint
 from rc_agents.config import ConfigError
-from rc_agents.experiments import grid, sweep
+from rc_agents.experiments import grid, sweep, verify
 from rc_agents.experiments.grouping import group_runs, load_run
 from rc_agents.experiments.verify import rerun_flags
 from rc_agents.runlog import read_metrics
+from tests.agents.crashing import Crash, crash_after
 from tests.agents.test_session import deterministic, tiny
 from tests.agents.toy_envs import PENDULUM
 
@@ -41,6 +42,11 @@ def assert_same_run(a, b):
     assert torch.equal(buffer_a["obs"], buffer_b["obs"])
 
 
+def branch(tmp_path, branch_from, module=rc_td3, name="b", **kw):
+    """A tiny run ``name`` started with ``--branch-from branch_from``."""
+    module.main(tiny(module, tmp_path, run_name=name, branch_from=str(branch_from), **kw))
+
+
 @pytest.mark.parametrize("algo", ["td3", "sac"])
 def test_a_static_branch_equals_the_static_run_from_scratch(algo, tmp_path):
     module = ALGOS[algo]
@@ -49,15 +55,7 @@ def test_a_static_branch_equals_the_static_run_from_scratch(algo, tmp_path):
     assert kept_checkpoint(tmp_path / "trunk", 450).is_file()
     branch_args = dict(curriculum="static", switch_step=400)
     module.main(tiny(module, tmp_path, run_name="scratch", **branch_args))
-    module.main(
-        tiny(
-            module,
-            tmp_path,
-            run_name="branch",
-            branch_from=str(kept_checkpoint(tmp_path / "trunk", 300)),
-            **branch_args,
-        )
-    )
+    branch(tmp_path, kept_checkpoint(tmp_path / "trunk", 300), module, "branch", **branch_args)
     switches = [r["step"] for r in read_metrics(tmp_path / "branch", "switch")]
     assert switches == [450]  # the first check at or after 400, after the branch point 300
     assert_same_run(tmp_path / "scratch", tmp_path / "branch")
@@ -75,15 +73,7 @@ def test_an_auto_branch_with_a_reset_equals_its_run_from_scratch(tmp_path):
     rc_td3.main(tiny(rc_td3, tmp_path, run_name="trunk", **STATIC_TRUNK))
     reset = dict(curriculum="auto", reset_on_switch="buffer")
     rc_td3.main(tiny(rc_td3, tmp_path, run_name="scratch", **reset))
-    rc_td3.main(
-        tiny(
-            rc_td3,
-            tmp_path,
-            run_name="branch",
-            branch_from=str(tmp_path / "trunk"),  # the latest kept checkpoint before 600: 450
-            **reset,
-        )
-    )
+    branch(tmp_path, tmp_path / "trunk", name="branch", **reset)  # the latest kept before 600
     config = json.loads((tmp_path / "branch" / "config.json").read_text())
     assert config["branched_from"]["step"] == 450
     switches = read_metrics(tmp_path / "branch", "switch")
@@ -95,92 +85,39 @@ def test_an_auto_branch_with_a_reset_equals_its_run_from_scratch(tmp_path):
 
 def test_a_branch_that_would_have_switched_before_its_branch_point_is_refused(tmp_path):
     rc_td3.main(tiny(rc_td3, tmp_path, run_name="trunk", **STATIC_TRUNK))
-    late = str(kept_checkpoint(tmp_path / "trunk", 450))
+    late = kept_checkpoint(tmp_path / "trunk", 450)
     with pytest.raises(ConfigError, match=r"switches at step 300 \(static\), by the branch"):
-        rc_td3.main(
-            tiny(
-                rc_td3,
-                tmp_path,
-                run_name="b",
-                branch_from=late,
-                curriculum="static",
-                switch_step=300,
-            )
-        )
+        branch(tmp_path, late, curriculum="static", switch_step=300)
     with pytest.raises(ConfigError, match="off"):
-        rc_td3.main(tiny(rc_td3, tmp_path, run_name="b", branch_from=late, curriculum="off"))
+        branch(tmp_path, late, curriculum="off")
     with pytest.raises(ConfigError, match="kept no checkpoint before step 300"):
-        rc_td3.main(
-            tiny(
-                rc_td3,
-                tmp_path,
-                run_name="b",
-                branch_from=str(tmp_path / "trunk"),
-                curriculum="static",
-                switch_step=250,
-            )
-        )
+        branch(tmp_path, tmp_path / "trunk", curriculum="static", switch_step=250)
     assert not (tmp_path / "b").exists()
     rc_td3.main(tiny(rc_td3, tmp_path, run_name="bare", curriculum="static", switch_step=750))
     with pytest.raises(ConfigError, match="no kept checkpoints"):
-        rc_td3.main(tiny(rc_td3, tmp_path, run_name="b", branch_from=str(tmp_path / "bare")))
+        branch(tmp_path, tmp_path / "bare")
 
 
 def test_a_branch_of_a_trunk_past_its_switch_is_refused(tmp_path):
-    rc_td3.main(
-        tiny(
-            rc_td3,
-            tmp_path,
-            run_name="trunk",
-            curriculum="static",
-            switch_step=300,
-            keep_checkpoints=(450,),
-        )
-    )
+    trunk = dict(curriculum="static", switch_step=300, keep_checkpoints=(450,))
+    rc_td3.main(tiny(rc_td3, tmp_path, run_name="trunk", **trunk))
     with pytest.raises(ConfigError, match="trunk was in phase 1 at step 300"):
-        rc_td3.main(
-            tiny(
-                rc_td3,
-                tmp_path,
-                run_name="b",
-                curriculum="static",
-                switch_step=600,
-                branch_from=str(kept_checkpoint(tmp_path / "trunk", 450)),
-            )
-        )
+        branch(tmp_path, kept_checkpoint(tmp_path / "trunk", 450), curriculum="static",
+               switch_step=600)  # fmt: skip
 
 
 def test_a_branch_may_change_only_the_curriculum_and_output_flags(tmp_path):
     rc_td3.main(tiny(rc_td3, tmp_path, run_name="trunk", **STATIC_TRUNK))
-    kept = str(kept_checkpoint(tmp_path / "trunk", 300))
+    kept = kept_checkpoint(tmp_path / "trunk", 300)
+    static = dict(curriculum="static", switch_step=600)
     with pytest.raises(ConfigError, match=r"--learning-rate 0\.001 \(the trunk's 0\.0003\)"):
-        rc_td3.main(
-            tiny(
-                rc_td3,
-                tmp_path,
-                run_name="b",
-                branch_from=kept,
-                curriculum="static",
-                switch_step=600,
-                learning_rate=1e-3,
-            )
-        )
+        branch(tmp_path, kept, learning_rate=1e-3, **static)
     with pytest.raises(ConfigError, match="--total-timesteps"):
-        rc_td3.main(
-            tiny(
-                rc_td3,
-                tmp_path,
-                run_name="b",
-                branch_from=kept,
-                curriculum="static",
-                switch_step=600,
-                total_timesteps=1200,
-            )
-        )
+        branch(tmp_path, kept, total_timesteps=1200, **static)
     with pytest.raises(ConfigError, match="is rc_td3, not rc_sac"):
-        rc_sac.main(tiny(rc_sac, tmp_path, run_name="b", branch_from=kept))
+        branch(tmp_path, kept, module=rc_sac)
     with pytest.raises(ConfigError, match="no checkpoint there"):
-        rc_td3.main(tiny(rc_td3, tmp_path, run_name="b", branch_from=str(tmp_path / "nope.pt")))
+        branch(tmp_path, tmp_path / "nope.pt")
 
 
 @pytest.mark.parametrize("steps", [(100,), (900,), (0,), (1050,)])
@@ -189,24 +126,21 @@ def test_kept_checkpoints_lie_on_iteration_boundaries_inside_the_run(steps, tmp_
         rc_td3.main(tiny(rc_td3, tmp_path, run_name="r", keep_checkpoints=steps))
 
 
-def test_a_branch_resumes_as_a_run_of_its_own_and_verify_reruns_it_from_scratch(tmp_path):
+def test_an_interrupted_branch_resumes_exactly_and_verify_reruns_it_from_scratch(
+    tmp_path, monkeypatch
+):
     rc_td3.main(tiny(rc_td3, tmp_path, run_name="trunk", **STATIC_TRUNK))
-    kept = str(kept_checkpoint(tmp_path / "trunk", 300))
-    rc_td3.main(
-        tiny(
-            rc_td3,
-            tmp_path,
-            run_name="branch",
-            branch_from=kept,
-            curriculum="static",
-            switch_step=400,
-        )
-    )
-    config = json.loads((tmp_path / "branch" / "config.json").read_text())
-    flags = rerun_flags(config, tmp_path / "rerun")
-    assert flags["branch_from"] is None and flags["keep_checkpoints"] == []
-    rc_td3.main(rc_td3.Args(resume=str(tmp_path / "branch")))  # finished: only reported
-    assert len(read_metrics(tmp_path / "branch", "switch")) == 1
+    static = dict(curriculum="static", switch_step=400)
+    rc_td3.main(tiny(rc_td3, tmp_path, run_name="scratch", **static))
+    crash_after(monkeypatch, 5)  # branched at iteration 2, checkpoint at 4, crash after 5
+    with pytest.raises(Crash):
+        branch(tmp_path, kept_checkpoint(tmp_path / "trunk", 300), checkpoint_every=2, **static)
+    monkeypatch.undo()
+    rc_td3.main(rc_td3.Args(resume=str(tmp_path / "b")))
+    assert_same_run(tmp_path / "scratch", tmp_path / "b")
+    config = json.loads((tmp_path / "b" / "config.json").read_text())
+    assert rerun_flags(config, tmp_path / "rerun")["branch_from"] is None
+    assert verify.verify(tmp_path / "b", steps=900, poll_s=0.05) is None
 
 
 def test_a_sweep_of_branches_starts_each_from_its_seeds_trunk(tmp_path):
