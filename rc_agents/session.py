@@ -324,7 +324,7 @@ class Session:
         ``EnvError``) naming the problem, before any env step or file is written.
         ``check(args, env)`` validates the algorithm's own flags after resolution.
         """
-        state = trunk = None
+        state = trunk = trunk_path = None
         if args.resume is not None:
             extra = [f for f in changed_fields(args) if f not in RESUMABLE_FLAGS]
             if extra:
@@ -342,7 +342,8 @@ class Session:
             except (KeyError, TypeError) as e:
                 raise incompatible(run_dir, state, f"{type(e).__name__}: {e}") from None
         elif args.branch_from is not None:  # a trunk's folder: its flags from its latest kept one
-            trunk = load_checkpoint(latest_kept(Path(args.branch_from)), algo, "--branch-from")
+            trunk_path = latest_kept(Path(args.branch_from))
+            trunk = load_checkpoint(trunk_path, algo, "--branch-from")
         check_common(args)
         try:
             device = resolve_device(args.device)
@@ -394,7 +395,7 @@ class Session:
                 raise
         if trunk is not None:
             try:
-                check_branch(args, trunk, latest_kept(Path(args.branch_from)))
+                check_branch(args, trunk, trunk_path)
             except ConfigError:
                 env.close()
                 raise
@@ -422,20 +423,20 @@ class Session:
         session = cls(args, algo, run_dir, env, family, margin, floor, head_weights)
         session._resume_state = state
         if trunk is not None:
-            session._branch(trunk)
+            session._branch(trunk, trunk_path)
         if state is None:  # a resumed run said them when it started
             for note in session.notes:
                 print(f"note: {note}", file=sys.stderr)
         return session
 
-    def _branch(self, trunk: dict) -> None:
+    def _branch(self, trunk: dict, loaded: Path) -> None:
         """Bring the curriculum to the trunk's step with the trunk's fit losses, and keep the
         trunk's log as this run's from-scratch log (:mod:`rc_agents.branch`); ``restore`` then
         loads the rest of the trunk's state."""
         given = Path(self.args.branch_from)
         try:
             path = branch_point(given, self.curriculum) if given.is_dir() else given
-            if path != latest_kept(given):
+            if path != loaded:  # a trunk's folder, and another kept checkpoint is the one
                 trunk = load_checkpoint(path, self.algo, "--branch-from")
             log = trunk_log(trunk_dir(path), int(trunk["metrics_offset"]))
             self._branch_log = replay_checks(self.curriculum, log)
