@@ -39,6 +39,14 @@ def kept_steps(run_dir: Path) -> list[int]:
     return sorted(int(p.stem.removeprefix("step-")) for p in paths if p.stem[5:].isdigit())
 
 
+def required_kept_steps(run_dir: Path) -> list[int]:
+    """:func:`kept_steps`, raising ``ValueError`` when the run kept none."""
+    steps = kept_steps(run_dir)
+    if not steps:
+        raise ValueError(f"{run_dir} kept no checkpoints (run it with --keep-checkpoints)")
+    return steps
+
+
 def trunk_dir(checkpoint_path: Path) -> Path:
     """The run folder a checkpoint belongs to (``RUN/checkpoints/step-K.pt`` or
     ``RUN/checkpoint.pt``)."""
@@ -69,9 +77,7 @@ def branch_point(run_dir: Path, curriculum: RewardCurriculum) -> Path:
     branch from: the last before the first check at which that curriculum would switch, or the
     trunk left phase 0 (the latest kept so far when neither has happened yet). ``curriculum`` is
     not changed. Raises ``ValueError`` when there is none."""
-    steps = kept_steps(run_dir)
-    if not steps:
-        raise ValueError(f"{run_dir} kept no checkpoints (run it with --keep-checkpoints)")
+    steps = required_kept_steps(run_dir)
     departure = None
     try:
         replay_checks(copy.deepcopy(curriculum), trunk_log(run_dir))

@@ -42,8 +42,8 @@ from rc_agents import __version__, checkpoint
 from rc_agents.branch import (
     branch_point,
     kept_checkpoint,
-    kept_steps,
     replay_checks,
+    required_kept_steps,
     trunk_dir,
     trunk_log,
 )
@@ -175,12 +175,10 @@ def latest_kept(path: Path) -> Path:
     """``path``, or for a trunk's folder its latest kept checkpoint (``ConfigError``: none)."""
     if not path.is_dir():
         return path
-    steps = kept_steps(path)
-    if not steps:
-        raise ConfigError(
-            f"--branch-from {path}: no kept checkpoints (run it with --keep-checkpoints)"
-        )
-    return kept_checkpoint(path, steps[-1])
+    try:
+        return kept_checkpoint(path, required_kept_steps(path)[-1])
+    except ValueError as e:
+        raise ConfigError(f"--branch-from {path}: {e}") from None
 
 
 def trunk_config(path: Path) -> dict:

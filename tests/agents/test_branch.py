@@ -94,7 +94,7 @@ def test_a_branch_that_would_have_switched_before_its_branch_point_is_refused(tm
         branch(tmp_path, tmp_path / "trunk", curriculum="static", switch_step=250)
     assert not (tmp_path / "b").exists()
     rc_td3.main(tiny(rc_td3, tmp_path, run_name="bare", curriculum="static", switch_step=750))
-    with pytest.raises(ConfigError, match="no kept checkpoints"):
+    with pytest.raises(ConfigError, match="kept no checkpoints"):
         branch(tmp_path, tmp_path / "bare")
 
 
