@@ -1,6 +1,7 @@
 """Copy finished runs into a results folder for committing: config, metrics and summary only.
 
     python -m rc_agents.experiments.publish runs/ docs/results/runs/
+    python -m rc_agents.experiments.publish runs/ docs/results/ablations/runs/ --match '*static*'
 
 For every run below the source that has a ``summary.json`` (written only when a run finishes), the
 destination gets ``config.json`` (without the fields that only describe the training machine,
@@ -14,6 +15,7 @@ metrics as they are.
 
 from __future__ import annotations
 
+import fnmatch
 import gzip
 import json
 import shutil
@@ -41,6 +43,8 @@ class PublishArgs:
     """folder of run directories (e.g. runs/)."""
     dest: Annotated[str, tyro.conf.Positional]
     """results folder (e.g. docs/results/runs/)."""
+    match: tuple[str, ...] = ("*",)
+    """publish only the runs whose folder name matches one of these shell patterns."""
 
 
 def publish_run(run_dir: Path, dest_dir: Path) -> bool:
@@ -81,12 +85,15 @@ def publish_run(run_dir: Path, dest_dir: Path) -> bool:
 
 
 def main(args: PublishArgs) -> list[Path]:
-    """Publish every finished run under ``args.source``; returns the runs copied."""
+    """Publish every finished run under ``args.source`` whose name matches ``args.match``;
+    returns the runs copied."""
     source, dest = Path(args.source), Path(args.dest)
     if not source.is_dir():
         sys.exit(f"error: {source} is not a directory")
     copied = []
     for summary in sorted(source.glob("*/summary.json")):
+        if not any(fnmatch.fnmatchcase(summary.parent.name, m) for m in args.match):
+            continue
         try:
             published = publish_run(summary.parent, dest)
         except ValueError as e:

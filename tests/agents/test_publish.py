@@ -40,6 +40,15 @@ def test_publishes_finished_runs_only_and_without_checkpoints(tmp_path):
     assert (dest / "done" / "metrics.jsonl.gz").read_bytes() == first  # same bytes again
 
 
+def test_publishes_only_the_runs_that_match(tmp_path):
+    src, dest = tmp_path / "runs", tmp_path / "results"
+    for name in ("a__static62500__s1", "a__auto__weights__s1", "a__auto__none__s1"):
+        make_run(src, name)
+    args = publish.PublishArgs(str(src), str(dest), match=("*static*", "*__weights__*"))
+    assert publish.main(args) == [dest / "a__auto__weights__s1", dest / "a__static62500__s1"]
+    assert sorted(p.name for p in dest.iterdir()) == ["a__auto__weights__s1", "a__static62500__s1"]
+
+
 def test_missing_source_fails_clearly(tmp_path):
     with pytest.raises(SystemExit, match="not a directory"):
         publish.main(publish.PublishArgs(str(tmp_path / "nope"), str(tmp_path / "out")))
