@@ -58,13 +58,14 @@ wheel-test: venv
 mutants: venv
 	$(PY) scripts/mutants.py
 
-# The published results: tables, figures and report.md from the committed runs in docs/results/runs
-# and docs/results/highway/runs, the tables each README quotes brought up to date. tests/test_results.py
-# reads these commands and checks that they regenerate the committed tables.
+# The published results: tables, figures and report.md from the committed runs of each results
+# folder (docs/results, highway, own-reward, ablations), the tables each README quotes brought up
+# to date. tests/test_results.py reads these commands and checks that they regenerate the tables.
 results: venv
 	$(PY) -m rc_agents.experiments.report docs/results/runs --out docs/results --quote-in docs/results/README.md
 	$(PY) -m rc_agents.experiments.report docs/results/highway/runs --out docs/results/highway --window 10000 --quote-in docs/results/highway/README.md
 	$(PY) -m rc_agents.experiments.report docs/results/own-reward/runs --out docs/results/own-reward --window 10000 --quote-in docs/results/own-reward/README.md
+	$(PY) -m rc_agents.experiments.report docs/results/ablations/runs --out docs/results/ablations --quote-in docs/results/ablations/README.md
 
 lint: venv
 	$(VENV)/bin/ruff format --check .

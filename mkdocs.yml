@@ -96,6 +96,8 @@ nav:
       - Highway report: results/highway/report.md
       - Own reward: results/own-reward/README.md
       - Own-reward report: results/own-reward/report.md
+      - Ablations: results/ablations/README.md
+      - Ablations report: results/ablations/report.md
   - API reference:
       - api/index.md
       - rc_envs: api/rc_envs.md

@@ -98,9 +98,10 @@ def _window(groups: Iterable[Group]) -> str:
 
 
 def dm_table(groups: list[Group], algo: str) -> str | None:
-    """The appendix table of ``algo`` on DM Control (tab:td3_dm / tab:sac_dm), or None."""
+    """The appendix table of ``algo`` on DM Control (tab:td3_dm / tab:sac_dm), or None where no
+    task has a baseline run (a folder of curriculum variants alone compares nothing here)."""
     comps = [c for c in comparisons(groups) if c.algo == algo and c.family == "dmc"]
-    if not comps:
+    if not any(c.baseline is not None for c in comps):
         return None
     base_name, rc_name = ALGO_NAMES.get(algo, ("baseline", algo))
     paper = paper_results.DM_RETURNS.get(algo, {})

@@ -234,6 +234,16 @@ def test_dm_table_values_marks_and_paper_columns(tmp_path):
     assert "4 per cell" in table and "last 50k steps" in table
 
 
+def test_dm_table_needs_a_baseline_run(tmp_path):
+    """RC runs alone (an ablation folder) make no RC-vs-baseline table."""
+    dmc_pair(tmp_path, "walker-run", 1.0, base=[], rc=[-60, -70])
+    assert tables.dm_table(grouping.group_runs(grouping.load_runs(tmp_path)), "rc_td3") is None
+    dmc_pair(tmp_path, "finger-spin", 1.0, base=[-80], rc=[])
+    assert "walker-run" in tables.dm_table(
+        grouping.group_runs(grouping.load_runs(tmp_path)), "rc_td3"
+    )
+
+
 def test_marks_follow_the_paper_rule():
     s = grouping.Stat
     assert tables.marks(s(10, 1, 4), s(20, 1, 4)) == ("", "b")
