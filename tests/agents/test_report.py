@@ -290,7 +290,8 @@ def test_window_flag_recomputes_the_last_window_from_the_metrics(tmp_path):
         )
     )
     assert "the last-100k-steps means" in written["all_configs"]
-    assert "| finger-spin | – | 150 |" in written["td3_dm"]  # an RC run alone: 150, unmarked
+    assert "| RC-TD3 | 1 | 150.0 |" in written["runs"]
+    assert "td3_dm" not in written  # an RC run alone: no RC-vs-baseline table
     with pytest.raises(SystemExit, match="--window must be a positive"):
         report.main(report.ReportArgs(runs=str(tmp_path), out=str(tmp_path / "o2"), window=0))
 
